@@ -1,0 +1,8 @@
+"""The one description of the right iCub hand (see right_hand.yaml)."""
+
+from icub_hand_description.description import (
+    DistalCoupling, Finger, Fingertip, HandDescription, load_hand, Motor, rotate)
+from icub_hand_description.objects import box_vertices, octagonal_prism_vertices, TABLE_I
+
+__all__ = ['box_vertices', 'DistalCoupling', 'Finger', 'Fingertip', 'HandDescription',
+           'load_hand', 'Motor', 'octagonal_prism_vertices', 'rotate', 'TABLE_I']

@@ -1,0 +1,59 @@
+"""Fixtures for tests that run real node processes over DDS on this machine only."""
+
+import os
+import pathlib
+import sys
+
+import pytest
+
+# Shared memory only: no UDP socket opens and nothing leaves the machine.
+os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+
+import domain_coordinator  # noqa: E402
+import harness  # noqa: E402
+import rclpy  # noqa: E402
+
+
+@pytest.fixture(scope='session')
+def ros_domain():
+    """A ROS_DOMAIN_ID of this pytest session's own, reserved machine-wide."""
+    with domain_coordinator.domain_id() as domain:
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
+        rclpy.init()
+        try:
+            yield domain
+        finally:
+            rclpy.try_shutdown()
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_makereport(item, call):
+    """Remember each phase's report on the test item, for the fixtures' teardown."""
+    outcome = yield
+    report = outcome.get_result()
+    setattr(item, f'report_{report.when}', report)
+
+
+@pytest.fixture
+def ros_node(ros_domain, request):
+    """An rclpy node for the test to act with, spun in a background thread."""
+    name = 'test_' + ''.join(c if c.isalnum() else '_' for c in request.node.name)[:40]
+    spinning = harness.SpinningNode(name)
+    yield spinning.node
+    spinning.shutdown()
+
+
+@pytest.fixture
+def launch(ros_domain, request, tmp_path):
+    """Start node processes; at teardown stop them and assert they all exited 0."""
+    launcher = harness.Launcher(tmp_path)
+    yield launcher
+    codes = launcher.stop_all()
+    failed = getattr(request.node, 'report_call', None)
+    bad_exit = {name: code for name, code in codes.items() if code != 0}
+    if (failed is not None and failed.failed) or bad_exit:
+        for process in launcher.processes:
+            sys.stderr.write(f'\n----- log of {process.name} (exit {process.returncode}) '
+                             f'-----\n{process.log_text()}')
+    assert not bad_exit, f'node processes exited non-zero: {bad_exit}'

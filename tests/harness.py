@@ -1,0 +1,283 @@
+"""Launch-testing-style helpers for plain pytest: node processes and rclpy waits.
+
+The launch and launch_testing packages are not installable from PyPI, so this module
+gives the same shape (start, wait until ready, act, check, shut down, check exit
+codes) with subprocesses and an rclpy node spun in a background thread.
+"""
+
+from dataclasses import dataclass
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from ament_index_python.packages import get_package_prefix
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+import yaml
+
+SIGINT_GRACE_S = 5.0   # launch's escalation: SIGINT, then SIGTERM after 5 s, SIGKILL after 5 s
+SIGTERM_GRACE_S = 5.0
+
+
+class NodeProcess:
+    """One node executable running as a separate process, its output in a log file."""
+
+    def __init__(self, command: list[str], log_path: pathlib.Path, name: str):
+        self.name = name
+        self.command = command
+        self.log_path = log_path
+        self._log = open(log_path, 'wb')
+        env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+        self._process = subprocess.Popen(
+            command, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            env=env, start_new_session=True)
+        self.returncode: int | None = None
+
+    @property
+    def pid(self) -> int:
+        """Process id."""
+        return self._process.pid
+
+    def alive(self) -> bool:
+        """True while the process runs."""
+        return self._process.poll() is None
+
+    def log_text(self) -> str:
+        """Everything the process printed so far."""
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text(errors='replace')
+
+    def wait_for_log(self, text: str, timeout: float) -> bool:
+        """Wait until text appears in the log; False on time-out or if the process died."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.log_text():
+                return True
+            if not self.alive():
+                return text in self.log_text()
+            time.sleep(0.05)
+        return False
+
+    def signal(self, signum: int) -> None:
+        """Send a signal to the process."""
+        if self.alive():
+            self._process.send_signal(signum)
+
+    def stop(self) -> int:
+        """SIGINT, escalating to SIGTERM and SIGKILL; return the exit code."""
+        if self.returncode is not None:
+            return self.returncode
+        for signum, grace in ((signal.SIGINT, SIGINT_GRACE_S), (signal.SIGTERM, SIGTERM_GRACE_S)):
+            self.signal(signum)
+            try:
+                self._process.wait(timeout=grace)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        else:
+            self._process.kill()
+            self._process.wait()
+        self.returncode = self._process.returncode
+        self._log.close()
+        return self.returncode
+
+
+def write_parameters(path: pathlib.Path, parameters: dict) -> pathlib.Path:
+    """Write parameters as a ROS 2 params file applying to every node."""
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
+    return path
+
+
+def executable_path(package: str, executable: str) -> pathlib.Path:
+    """Where colcon installed a package's executable (where `ros2 run` looks)."""
+    path = pathlib.Path(get_package_prefix(package)) / 'lib' / package / executable
+    if not path.exists():
+        raise FileNotFoundError(f'{package}/{executable} is not installed at {path}; '
+                                'run make setup')
+    return path
+
+
+class Launcher:
+    """Starts node processes for one test and stops them all at its end."""
+
+    def __init__(self, workdir: pathlib.Path):
+        self.workdir = workdir
+        self.processes: list[NodeProcess] = []
+
+    def __call__(self, package: str, executable: str, parameters: dict | None = None,
+                 params_file: str | os.PathLike | None = None,
+                 arguments: list[str] | None = None) -> NodeProcess:
+        """Start an installed node executable with parameters."""
+        command = [str(executable_path(package, executable))]
+        return self._start(command, executable, parameters, params_file, arguments)
+
+    def script(self, path: str | os.PathLike, parameters: dict | None = None,
+               arguments: list[str] | None = None) -> NodeProcess:
+        """Start a Python node script (e.g. a test-only node) with parameters."""
+        command = [sys.executable, str(path)]
+        return self._start(command, pathlib.Path(path).stem, parameters, None, arguments)
+
+    def _start(self, command, name, parameters, params_file, arguments) -> NodeProcess:
+        command = list(command) + list(arguments or [])
+        ros_args = []
+        if params_file:
+            ros_args += ['--params-file', str(params_file)]
+        if parameters:
+            index = len(self.processes)
+            params_path = write_parameters(self.workdir / f'{name}_{index}_params.yaml',
+                                           parameters)
+            ros_args += ['--params-file', str(params_path)]
+        if ros_args:
+            command += ['--ros-args'] + ros_args
+        log_path = self.workdir / f'{name}_{len(self.processes)}.log'
+        process = NodeProcess(command, log_path, name)
+        self.processes.append(process)
+        return process
+
+    def stop_all(self) -> dict[str, int]:
+        """Stop every process, last started first; return their exit codes by name."""
+        codes = {}
+        for index, process in reversed(list(enumerate(self.processes))):
+            codes[f'{process.name}#{index}'] = process.stop()
+        return codes
+
+
+class SpinningNode:
+    """An rclpy node spun by its own executor in a background thread."""
+
+    def __init__(self, name: str):
+        self.node = Node(name)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._thread.start()
+
+    def shutdown(self) -> None:
+        """Stop spinning and destroy the node."""
+        self.executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()
+
+
+def wait_for_message(node: Node, msg_type, topic: str, timeout: float,
+                     predicate=None, qos=qos_profile_sensor_data):
+    """The first message on topic (satisfying predicate) within timeout s, else None.
+
+    The default QoS is best effort, which matches reliable and best-effort publishers.
+    """
+    received = []
+    event = threading.Event()
+
+    def callback(msg):
+        if not event.is_set() and (predicate is None or predicate(msg)):
+            received.append(msg)
+            event.set()
+
+    subscription = node.create_subscription(msg_type, topic, callback, qos)
+    try:
+        event.wait(timeout)
+    finally:
+        node.destroy_subscription(subscription)
+    return received[0] if received else None
+
+
+def collect_messages(node: Node, msg_type, topic: str, duration: float,
+                     qos=qos_profile_sensor_data) -> list:
+    """Every message received on topic during duration s (wall time)."""
+    received = []
+    subscription = node.create_subscription(msg_type, topic, received.append, qos)
+    try:
+        time.sleep(duration)
+    finally:
+        node.destroy_subscription(subscription)
+    return list(received)
+
+
+def wait_for_action_server(client: ActionClient, timeout: float) -> bool:
+    """True once the action server is discovered within timeout s."""
+    return client.wait_for_server(timeout_sec=timeout)
+
+
+def _wait_future(future, timeout: float):
+    event = threading.Event()
+    future.add_done_callback(lambda _: event.set())
+    if not event.wait(timeout):
+        return None
+    return future.result()
+
+
+def call_service(node: Node, client, request, timeout: float):
+    """Call a service and return its response, or None on time-out."""
+    deadline = time.monotonic() + timeout
+    if not client.wait_for_service(timeout_sec=timeout):
+        return None
+    return _wait_future(client.call_async(request), max(0.0, deadline - time.monotonic()))
+
+
+@dataclass
+class GoalOutcome:
+    """What became of an action goal."""
+
+    accepted: bool
+    status: int | None = None
+    result: object = None
+    goal_handle: object = None
+
+
+def send_goal(client: ActionClient, goal, timeout: float, feedback=None) -> GoalOutcome:
+    """Send a goal and wait until it is accepted or rejected (not for its result)."""
+    callback = (lambda msg: feedback(msg.feedback)) if feedback else None
+    goal_handle = _wait_future(client.send_goal_async(goal, feedback_callback=callback), timeout)
+    if goal_handle is None:
+        raise TimeoutError(f'no answer to the goal within {timeout} s')
+    return GoalOutcome(accepted=goal_handle.accepted, goal_handle=goal_handle)
+
+
+def wait_for_result(outcome: GoalOutcome, timeout: float) -> GoalOutcome:
+    """Wait for an accepted goal's result; fills status and result."""
+    response = _wait_future(outcome.goal_handle.get_result_async(), timeout)
+    if response is None:
+        raise TimeoutError(f'no result within {timeout} s')
+    outcome.status, outcome.result = response.status, response.result
+    return outcome
+
+
+def send_goal_and_wait(node: Node, client: ActionClient, goal, timeout: float,
+                       feedback=None) -> GoalOutcome:
+    """Send a goal and wait for its result; a rejected goal returns accepted=False."""
+    deadline = time.monotonic() + timeout
+    if not client.wait_for_server(timeout_sec=timeout):
+        raise TimeoutError(f'action server not found within {timeout} s')
+    outcome = send_goal(client, goal, max(0.1, deadline - time.monotonic()), feedback)
+    if not outcome.accepted:
+        return outcome
+    return wait_for_result(outcome, max(0.1, deadline - time.monotonic()))
+
+
+def udp_sockets_of(pid: int) -> list[str]:
+    """The UDP sockets (as /proc/net lines) that process pid holds open."""
+    inodes = set()
+    for fd in pathlib.Path(f'/proc/{pid}/fd').iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith('socket:['):
+            inodes.add(target[len('socket:['):-1])
+    found = []
+    for table in ('udp', 'udp6', 'udplite', 'udplite6'):
+        path = pathlib.Path(f'/proc/{pid}/net/{table}')
+        if not path.exists():
+            continue
+        for line in path.read_text().splitlines()[1:]:
+            fields = line.split()
+            if len(fields) > 9 and fields[9] in inodes:
+                found.append(f'{table}: {line.strip()}')
+    return found
