@@ -1,0 +1,1 @@
+"""MuJoCo simulation of the right iCub hand (core: no ROS)."""
