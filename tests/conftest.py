@@ -45,8 +45,11 @@ def ros_node(ros_domain, request):
 
 
 @pytest.fixture
-def launch(ros_domain, request, tmp_path):
-    """Start node processes; at teardown stop them and assert they all exited 0."""
+def launch(ros_node, request, tmp_path):
+    """Start node processes; at teardown stop them and assert they all exited 0.
+
+    It depends on ros_node so that the test's node outlives the processes.
+    """
     launcher = harness.Launcher(tmp_path)
     yield launcher
     codes = launcher.stop_all()

@@ -23,6 +23,9 @@ import yaml
 
 SIGINT_GRACE_S = 5.0   # launch's escalation: SIGINT, then SIGTERM after 5 s, SIGKILL after 5 s
 SIGTERM_GRACE_S = 5.0
+# A server is "found" once the client has matched it, but the server may not yet have
+# matched the client's response reader, and DDS drops a response sent before that.
+DISCOVERY_SETTLE_S = 0.5
 
 
 class NodeProcess:
@@ -201,8 +204,11 @@ def collect_messages(node: Node, msg_type, topic: str, duration: float,
 
 
 def wait_for_action_server(client: ActionClient, timeout: float) -> bool:
-    """True once the action server is discovered within timeout s."""
-    return client.wait_for_server(timeout_sec=timeout)
+    """True once the action server is discovered (both ways) within timeout s."""
+    if not client.wait_for_server(timeout_sec=timeout):
+        return False
+    time.sleep(DISCOVERY_SETTLE_S)
+    return True
 
 
 def _wait_future(future, timeout: float):
@@ -218,6 +224,7 @@ def call_service(node: Node, client, request, timeout: float):
     deadline = time.monotonic() + timeout
     if not client.wait_for_service(timeout_sec=timeout):
         return None
+    time.sleep(DISCOVERY_SETTLE_S)
     return _wait_future(client.call_async(request), max(0.0, deadline - time.monotonic()))
 
 
@@ -255,6 +262,7 @@ def send_goal_and_wait(node: Node, client: ActionClient, goal, timeout: float,
     deadline = time.monotonic() + timeout
     if not client.wait_for_server(timeout_sec=timeout):
         raise TimeoutError(f'action server not found within {timeout} s')
+    time.sleep(DISCOVERY_SETTLE_S)
     outcome = send_goal(client, goal, max(0.1, deadline - time.monotonic()), feedback)
     if not outcome.accepted:
         return outcome
