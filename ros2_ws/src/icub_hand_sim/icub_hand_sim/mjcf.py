@@ -48,7 +48,7 @@ class ModelOptions:
     pad_friction: float = 1.2                 # silicone
     pad_solref: tuple = (0.005, 1.0)          # s, damping ratio
     pad_solimp: tuple = (0.85, 0.95, 0.003)   # soft pad: impedance over 3 mm
-    taxel_sensing_scale: float = 3.0          # touch-site radius / taxel_radius
+    taxel_spread: float = 0.0035              # m, silicone spread of a contact over taxels
     base_weld_solref: tuple = (0.01, 1.0)     # s, damping ratio
     rigid_solref: tuple = (0.004, 1.0)        # s, damping ratio: links, palm, table, objects
     joint_limit_solref: tuple = (0.004, 1.0)  # s, damping ratio: stiff joint end stops
@@ -138,7 +138,7 @@ def hand_xml(hand: HandDescription, options: ModelOptions = ModelOptions(),
         f'solref="{_v(o.pad_solref)}" solimp="{_v(o.pad_solimp)}" '
         'rgba="0.2 0.2 0.22 1"/></default>',
         f'      <default class="taxel"><site type="sphere" '
-        f'size="{_v(hand.fingertip.taxel_radius * o.taxel_sensing_scale)}" '
+        f'size="{_v(hand.fingertip.taxel_radius)}" '
         'rgba="0.9 0.5 0.1 0.5"/></default>',
         '    </default>',
         '  </default>',
@@ -164,11 +164,9 @@ def hand_xml(hand: HandDescription, options: ModelOptions = ModelOptions(),
     lines += ['  </tendon>', '  <actuator>']
     for motor in hand.motors:
         lines.append('    ' + _actuator_xml(hand, motor.name, o))
-    lines += ['  </actuator>', '  <sensor>']
-    for name in hand.finger_names:
-        for index in range(len(hand.fingertip.taxel_positions)):
-            lines.append(f'    <touch name="{name}_taxel_{index}" site="{name}_taxel_{index}"/>')
-    lines += ['  </sensor>', '</mujoco>', '']
+    # Taxels are read from the pad's contact forces (simulator.py), not touch sensors:
+    # a capsule touches at one or two points, which a touch site's volume often misses.
+    lines += ['  </actuator>', '</mujoco>', '']
     return '\n'.join(lines)
 
 

@@ -159,6 +159,9 @@ class HandSimulator:
         self._mocap = model.body(TARGET_BODY).mocapid[0]
         self._base_body = model.body(BASE_BODY).id
         self._steps_per_period = int(round(self.config.control_period / model.opt.timestep))
+        self._pad_geoms = np.array([model.geom(f'{name}_link3').id
+                                    for name in self.hand.finger_names])
+        self._pad_bodies = model.geom_bodyid[self._pad_geoms]
         self.reset()
 
     def set_objects(self, objects) -> None:
@@ -190,7 +193,8 @@ class HandSimulator:
         self._base_target_quat = self.data.mocap_quat[self._mocap].copy()
         self._base_moving = False
         mujoco.mj_forward(self.model, self.data)
-        self._tactile = self.tactile_model.read(self.tactile_forces())
+        self._taxel_forces = self._pad_taxel_forces()
+        self._tactile = self.tactile_model.read(self._taxel_forces)
 
     # Commands --------------------------------------------------------------------------
 
@@ -265,12 +269,14 @@ class HandSimulator:
         dt = self.model.opt.timestep
         divergences = self._divergences()
         start = self._steps
+        taxel_force_sum = np.zeros_like(self._taxel_forces)
         for step in range(1, self._steps_per_period + 1):
             if self._setpoints_moving:
                 self._advance_setpoints(dt)
             if self._base_moving:
                 self._advance_base(dt)
             mujoco.mj_step(self.model, self.data)
+            taxel_force_sum += self._pad_taxel_forces()
             if step_callback is not None and step % callback_every == 0:
                 step_callback((start + step) * dt)
         self._steps = start + self._steps_per_period
@@ -281,7 +287,38 @@ class HandSimulator:
             self.reset()
             return
         self.data.time = self._steps * dt
-        self._tactile = self.tactile_model.read(self.tactile_forces())
+        # The pad's silicone and the sensor's sampling average the period's forces.
+        self._taxel_forces = taxel_force_sum / self._steps_per_period
+        self._tactile = self.tactile_model.read(self._taxel_forces)
+
+    def _pad_taxel_forces(self) -> np.ndarray:
+        """Normal force (3, 12) N on each taxel from the pads' contacts at this step.
+
+        Each contact's normal force spreads over the taxels with a Gaussian of its
+        distance to them (the silicone's spread, ModelOptions.taxel_spread), so that
+        the reading does not depend on where MuJoCo puts the contact point.
+        """
+        forces = np.zeros((len(self._pad_geoms), len(self.hand.fingertip.taxel_positions)))
+        count = self.data.ncon
+        if count == 0:
+            return forces
+        contacts = self.data.contact
+        geoms = contacts.geom[:count]
+        rows = contacts.efc_address[:count]
+        spread = self.config.model.taxel_spread
+        for finger, (geom, body) in enumerate(zip(self._pad_geoms, self._pad_bodies)):
+            touching = np.flatnonzero(((geoms[:, 0] == geom) | (geoms[:, 1] == geom))
+                                      & (rows >= 0))
+            if touching.size == 0:
+                continue
+            # With elliptic cones the first constraint row of a contact is its normal force.
+            normal = self.data.efc_force[rows[touching]]
+            rotation = self.data.xmat[body].reshape(3, 3)
+            local = (contacts.pos[touching] - self.data.xpos[body]) @ rotation
+            distance2 = np.sum((local[:, None, :] - self.hand.fingertip.taxel_positions) ** 2,
+                               axis=-1)
+            forces[finger] = normal @ np.exp(-distance2 / (2.0 * spread ** 2))
+        return forces
 
     def _divergences(self) -> int:
         return sum(int(self.data.warning[w].number) for w in _DIVERGENCE_WARNINGS)
@@ -327,9 +364,8 @@ class HandSimulator:
         return self._targets.copy()
 
     def tactile_forces(self) -> np.ndarray:
-        """Normal force (3, 12) N on each taxel, now, without noise."""
-        return self.data.sensordata[:len(self.hand.finger_names) * len(
-            self.hand.fingertip.taxel_positions)].reshape(len(self.hand.finger_names), -1).copy()
+        """Normal force (3, 12) N on each taxel over the last control period, no noise."""
+        return self._taxel_forces.copy()
 
     def tactile(self) -> np.ndarray:
         """8-bit taxel readings (3, 12) uint8 sampled at the end of the last control period."""

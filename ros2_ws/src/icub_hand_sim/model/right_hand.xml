@@ -12,7 +12,7 @@
       <default class="distal"><joint axis="0 0 1" springref="0"/></default>
       <default class="link"><geom type="capsule"/></default>
       <default class="pad"><geom type="capsule" condim="4" priority="1" friction="1.2 0.005 0.0001" solref="0.005 1" solimp="0.85 0.95 0.003" rgba="0.2 0.2 0.22 1"/></default>
-      <default class="taxel"><site type="sphere" size="0.0066" rgba="0.9 0.5 0.1 0.5"/></default>
+      <default class="taxel"><site type="sphere" size="0.0022" rgba="0.9 0.5 0.1 0.5"/></default>
     </default>
   </default>
   <worldbody>
@@ -130,42 +130,4 @@
     <position name="r_middle_proximal" joint="r_hand_middle_1_joint" kp="2" kv="0.03" ctrlrange="0 1.5707963" forcerange="-0.2 0.2"/>
     <position name="r_middle_distal" tendon="middle_tendon" kp="20000" kv="60" ctrlrange="0 0.0157079635" forcerange="-12 12"/>
   </actuator>
-  <sensor>
-    <touch name="thumb_taxel_0" site="thumb_taxel_0"/>
-    <touch name="thumb_taxel_1" site="thumb_taxel_1"/>
-    <touch name="thumb_taxel_2" site="thumb_taxel_2"/>
-    <touch name="thumb_taxel_3" site="thumb_taxel_3"/>
-    <touch name="thumb_taxel_4" site="thumb_taxel_4"/>
-    <touch name="thumb_taxel_5" site="thumb_taxel_5"/>
-    <touch name="thumb_taxel_6" site="thumb_taxel_6"/>
-    <touch name="thumb_taxel_7" site="thumb_taxel_7"/>
-    <touch name="thumb_taxel_8" site="thumb_taxel_8"/>
-    <touch name="thumb_taxel_9" site="thumb_taxel_9"/>
-    <touch name="thumb_taxel_10" site="thumb_taxel_10"/>
-    <touch name="thumb_taxel_11" site="thumb_taxel_11"/>
-    <touch name="index_taxel_0" site="index_taxel_0"/>
-    <touch name="index_taxel_1" site="index_taxel_1"/>
-    <touch name="index_taxel_2" site="index_taxel_2"/>
-    <touch name="index_taxel_3" site="index_taxel_3"/>
-    <touch name="index_taxel_4" site="index_taxel_4"/>
-    <touch name="index_taxel_5" site="index_taxel_5"/>
-    <touch name="index_taxel_6" site="index_taxel_6"/>
-    <touch name="index_taxel_7" site="index_taxel_7"/>
-    <touch name="index_taxel_8" site="index_taxel_8"/>
-    <touch name="index_taxel_9" site="index_taxel_9"/>
-    <touch name="index_taxel_10" site="index_taxel_10"/>
-    <touch name="index_taxel_11" site="index_taxel_11"/>
-    <touch name="middle_taxel_0" site="middle_taxel_0"/>
-    <touch name="middle_taxel_1" site="middle_taxel_1"/>
-    <touch name="middle_taxel_2" site="middle_taxel_2"/>
-    <touch name="middle_taxel_3" site="middle_taxel_3"/>
-    <touch name="middle_taxel_4" site="middle_taxel_4"/>
-    <touch name="middle_taxel_5" site="middle_taxel_5"/>
-    <touch name="middle_taxel_6" site="middle_taxel_6"/>
-    <touch name="middle_taxel_7" site="middle_taxel_7"/>
-    <touch name="middle_taxel_8" site="middle_taxel_8"/>
-    <touch name="middle_taxel_9" site="middle_taxel_9"/>
-    <touch name="middle_taxel_10" site="middle_taxel_10"/>
-    <touch name="middle_taxel_11" site="middle_taxel_11"/>
-  </sensor>
 </mujoco>

@@ -23,7 +23,7 @@ def test_committed_files_equal_the_generated_ones(hand):
 def test_scene_file_loads(scene):
     model = mujoco.MjModel.from_xml_path(str(MODEL_FOLDER / f'{scene}.xml'))
     assert model.nu == 8
-    assert model.nsensor == 36
+    assert sum(model.site(i).name.split('_')[1] == 'taxel' for i in range(model.nsite)) == 36
 
 
 @pytest.mark.parametrize('scene', sorted(STANDARD_SCENES))
