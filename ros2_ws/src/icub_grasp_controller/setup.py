@@ -1,0 +1,26 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'icub_grasp_controller'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='icub-grasp maintainers',
+    maintainer_email='maintainers@icub-grasp.example.org',
+    description='Grasp controller: touch, force grasp, hold, open; baseline close-hand.',
+    license='BSD-3-Clause',
+    tests_require=['pytest'],
+    entry_points={'console_scripts': [
+        'grasp_controller_node = icub_grasp_controller.grasp_controller_node:main',
+    ]},
+)
