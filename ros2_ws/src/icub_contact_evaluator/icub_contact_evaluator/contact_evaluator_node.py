@@ -1,0 +1,334 @@
+"""contact_evaluator_node: /hand/tactile, /joint_states, /hand/motor_states -> /hand/contacts.
+
+One ContactState per tactile sample, stamped with the sample's stamp. It is marked
+stale when the joint or motor state it used is older (or newer) than stale_timeout by the
+messages' own stamps (the sensor's time, so executor delays on a busy machine do
+not count), or has never arrived (its Hall deviation then reads 0). While
+/hand/tactile itself is silent for longer than stale_timeout of the node clock,
+a stale ContactState with the last known values is published every stale_timeout.
+
+Also the `calibrate_contacts` command, which records no-contact samples through
+the same input handling (or reads a recording) and writes a parameter file.
+"""
+
+import argparse
+import pathlib
+import sys
+import time
+
+from ament_index_python.packages import get_package_share_directory
+from icub_contact_evaluator.calibration import (
+    calibrate, CalibrationSettings, parameters_yaml, Recording)
+from icub_contact_evaluator.contact import ContactConfig, ContactEstimate, ContactEvaluator
+from icub_contact_evaluator.contact import hall_deviation
+from icub_contact_evaluator.conversions import (
+    contact_state_msg, positions_by_name, stamp_to_ns, taxels_from_msg)
+from icub_contact_evaluator.filters import IntervalHandling
+from icub_grasp_interfaces.msg import ContactState, TactileArray
+from icub_hand_description import load_hand
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+import yaml
+
+_LOG_THROTTLE_S = 2.0
+
+# name -> (default, description with unit); the thresholds are per finger in the
+# hand description's finger order.
+_PARAMETERS = {
+    'force_disturbance_thresholds': (
+        [5.0, 5.0, 5.0], 'h_fa per finger (8-bit units): contact when g_fa exceeds it, eq. (21)'),
+    'tactile_force_thresholds': (
+        [8.0, 8.0, 8.0], 'h_sa per finger (8-bit units): contact while g_sa exceeds it '
+        '(steady pressure; an addition to eq. (21))'),
+    'hall_deviation_thresholds': (
+        [0.1, 0.1, 0.1], 'h_sp per finger (rad): contact when g_sp exceeds it, eq. (21)'),
+    'release_fraction': (
+        0.5, 'a detector releases when its signals fall below this fraction of the thresholds'),
+    'debounce_samples': (1, 'consecutive samples above a threshold to switch contact on'),
+    'release_samples': (5, 'consecutive samples below the release level to switch contact off'),
+    'cutoff_frequency_hz': (4.0, 'cut-off (Hz) of the high-pass filter of eq. (19)'),
+    'sample_rate_hz': (50.0, 'nominal tactile sample rate (Hz)'),
+    'interval_tolerance': (
+        0.1, 'fraction of the nominal period treated as jitter; other intervals redesign the '
+        'filter'),
+    'max_sample_interval': (
+        0.1, 'longest tactile interval (s) filtered; a longer gap resets the filter'),
+    'stale_timeout': (
+        0.2, 'joint or motor states older than this (s) before a tactile sample, or no tactile '
+        'sample for this long (node clock), mark the contact state stale'),
+}
+_CONFIG_FIELDS = ('force_disturbance_thresholds', 'tactile_force_thresholds',
+                  'hall_deviation_thresholds', 'release_fraction', 'debounce_samples',
+                  'release_samples', 'cutoff_frequency_hz', 'sample_rate_hz',
+                  'interval_tolerance', 'max_sample_interval')
+
+
+def config_from_values(values: dict, finger_count: int) -> tuple[ContactConfig, float]:
+    """The evaluator config and the stale time-out (s) from parameter values; ValueError."""
+    config = ContactConfig(**{name: values[name] for name in _CONFIG_FIELDS})
+    if config.finger_count != finger_count:
+        raise ValueError(f'force_disturbance_thresholds must have one value per finger '
+                         f'({finger_count}), got {config.finger_count}')
+    stale_timeout = values['stale_timeout']
+    if not (np.isfinite(stale_timeout) and stale_timeout > 0.0):
+        raise ValueError(f'stale_timeout must be positive and finite, got {stale_timeout}')
+    return config, float(stale_timeout)
+
+
+class ContactEvaluatorNode(Node):
+    """Publishes per-finger contact once per tactile sample (paper eqs. 18-21).
+
+    sample_sink, if given, receives (stamp_ns, taxels (F, T), distal_joints (F, 2),
+    distal_motors (F,)) of every sample whose inputs are all fresh (calibration).
+    """
+
+    def __init__(self, node_name: str = 'contact_evaluator', parameter_overrides=None,
+                 sample_sink=None, publish_contacts: bool = True):
+        super().__init__(node_name, parameter_overrides=parameter_overrides)
+        hand = load_hand()
+        self._finger_names = hand.finger_names
+        self._fingers = tuple(hand.fingers[name] for name in self._finger_names)
+        self._distal_joint_names = tuple(
+            joint for finger in self._fingers for joint in finger.joint_names[1:])
+        self._distal_motor_names = tuple(finger.distal_motor for finger in self._fingers)
+        self._taxels_per_finger = len(hand.fingertip.taxel_positions)
+        for name, (default, description) in _PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        config, self._stale_timeout = config_from_values(
+            {name: self.get_parameter(name).value for name in _PARAMETERS},
+            len(self._finger_names))
+        self._evaluator = ContactEvaluator(config)
+        self._last_estimate: ContactEstimate | None = None
+        self._distal_joints: np.ndarray | None = None     # (F, 2) rad
+        self._distal_motors: np.ndarray | None = None     # (F,) rad
+        # Stamps (ns) of the joint and motor states in use; node-clock time of the last
+        # tactile sample.
+        self._input_stamps_ns = {'/joint_states': None, '/hand/motor_states': None}
+        self._last_tactile_time = None
+        self._sample_sink = sample_sink
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._publisher = (self.create_publisher(ContactState, '/hand/contacts',
+                                                 qos_profile_sensor_data)
+                           if publish_contacts else None)
+        self.create_subscription(JointState, '/joint_states', self._on_joint_states,
+                                 qos_profile_sensor_data)
+        self.create_subscription(JointState, '/hand/motor_states', self._on_motor_states,
+                                 qos_profile_sensor_data)
+        # Created last: the executor serves ready subscriptions in creation order, so the
+        # joint and motor states of the same instant are taken before the tactile sample.
+        self.create_subscription(TactileArray, '/hand/tactile', self._on_tactile,
+                                 qos_profile_sensor_data)
+        self._watchdog = self.create_timer(self._stale_timeout, self._on_watchdog)
+        self.get_logger().info(
+            f'evaluating the contact of {", ".join(self._finger_names)} at a nominal '
+            f'{config.sample_rate_hz} Hz, high-pass cut-off {config.cutoff_frequency_hz} Hz')
+
+    @property
+    def finger_names(self) -> tuple[str, ...]:
+        """Finger order of every published ContactState and recorded sample."""
+        return self._finger_names
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        if not any(p.name in _PARAMETERS for p in parameters):
+            return SetParametersResult(successful=True)
+        values = {name: self.get_parameter(name).value for name in _PARAMETERS}
+        values.update({p.name: p.value for p in parameters if p.name in _PARAMETERS})
+        try:
+            config, stale_timeout = config_from_values(values, len(self._finger_names))
+        except (ValueError, TypeError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._evaluator = ContactEvaluator(config)
+        self._last_estimate = None
+        if stale_timeout != self._stale_timeout:
+            self._stale_timeout = stale_timeout
+            self.destroy_timer(self._watchdog)
+            self._watchdog = self.create_timer(stale_timeout, self._on_watchdog)
+        self.get_logger().info('parameters changed: contact evaluator restarted')
+        return SetParametersResult(successful=True)
+
+    def _late_inputs(self, stamp_ns: int) -> list[str]:
+        """Joint and motor topics whose state is missing or stamped far from stamp_ns."""
+        # Both directions: after a sim reset the clock restarts behind the old stamps.
+        timeout_ns = self._stale_timeout * 1e9
+        return [topic for topic, input_ns in self._input_stamps_ns.items()
+                if input_ns is None or abs(stamp_ns - input_ns) > timeout_ns]
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        try:
+            positions = positions_by_name(msg, self._distal_joint_names, '/joint_states')
+        except ValueError as error:
+            self.get_logger().warning(f'dropped a message: {error}',
+                                      throttle_duration_sec=_LOG_THROTTLE_S)
+            return
+        self._distal_joints = positions.reshape(len(self._fingers), 2)
+        self._input_stamps_ns['/joint_states'] = stamp_to_ns(msg.header.stamp)
+
+    def _on_motor_states(self, msg: JointState) -> None:
+        try:
+            self._distal_motors = positions_by_name(msg, self._distal_motor_names,
+                                                    '/hand/motor_states')
+        except ValueError as error:
+            self.get_logger().warning(f'dropped a message: {error}',
+                                      throttle_duration_sec=_LOG_THROTTLE_S)
+            return
+        self._input_stamps_ns['/hand/motor_states'] = stamp_to_ns(msg.header.stamp)
+
+    def _on_tactile(self, msg: TactileArray) -> None:
+        try:
+            taxels = taxels_from_msg(msg, self._finger_names, self._taxels_per_finger)
+        except ValueError as error:
+            self.get_logger().warning(f'dropped a message: {error}',
+                                      throttle_duration_sec=_LOG_THROTTLE_S)
+            return
+        self._last_tactile_time = self.get_clock().now()
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        late = self._late_inputs(stamp_ns)
+        hall_known = self._distal_joints is not None and self._distal_motors is not None
+        hall = (hall_deviation(self._fingers, self._distal_joints, self._distal_motors)  # eq. (20)
+                if hall_known else np.zeros(len(self._fingers)))
+        try:
+            estimate = self._evaluator.update(stamp_ns, taxels, hall)
+        except ValueError as error:
+            self.get_logger().warning(f'dropped a tactile sample: {error}',
+                                      throttle_duration_sec=_LOG_THROTTLE_S)
+            return
+        if estimate.interval_handling is IntervalHandling.RESET and self._last_estimate:
+            self.get_logger().info('gap or restart in /hand/tactile: high-pass filter reset',
+                                   throttle_duration_sec=_LOG_THROTTLE_S)
+        self._last_estimate = estimate
+        if late:
+            self.get_logger().warning(
+                f'no recent message on {", ".join(late)} (time-out {self._stale_timeout} s): '
+                'contact state marked stale', throttle_duration_sec=_LOG_THROTTLE_S)
+        elif self._sample_sink is not None:
+            self._sample_sink(stamp_ns, taxels, self._distal_joints.copy(),
+                              self._distal_motors.copy())
+        if self._publisher is not None:
+            self._publisher.publish(contact_state_msg(msg.header, self._finger_names, estimate,
+                                                      stale=bool(late)))
+
+    def _on_watchdog(self) -> None:
+        """Publish stale states while /hand/tactile is silent: silence is never 'no contact'."""
+        now = self.get_clock().now()
+        if (self._last_tactile_time is not None
+                and (now - self._last_tactile_time).nanoseconds <= self._stale_timeout * 1e9):
+            return
+        self.get_logger().warning(
+            f'no /hand/tactile sample for more than {self._stale_timeout} s: contact state '
+            'stale', throttle_duration_sec=_LOG_THROTTLE_S)
+        if self._publisher is None:
+            return
+        count = len(self._fingers)
+        estimate = self._last_estimate or ContactEstimate(
+            in_contact=np.zeros(count, dtype=bool), source=np.zeros(count, dtype=int),
+            tactile_force=np.zeros(count), force_disturbance=np.zeros(count),
+            hall_deviation=np.zeros(count), interval_handling=IntervalHandling.RESET)
+        header = Header(stamp=now.to_msg())
+        self._publisher.publish(contact_state_msg(header, self._finger_names, estimate,
+                                                  stale=True))
+
+
+def main(args=None):
+    """Run contact_evaluator_node until SIGINT or SIGTERM."""
+    rclpy.init(args=args)
+    try:
+        node = ContactEvaluatorNode()
+    except (ValueError, ParameterException) as error:
+        print(f'contact_evaluator_node: bad parameter: {error}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(2)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _record(values: dict, samples: int, timeout: float, args) -> Recording:
+    """Record `samples` fresh tactile samples from the live topics (wall-clock timeout)."""
+    rows = []
+    rclpy.init(args=args)
+    node = ContactEvaluatorNode(
+        'contact_calibration', publish_contacts=False, sample_sink=lambda *row: rows.append(row),
+        parameter_overrides=[Parameter(name, value=value) for name, value in values.items()])
+    names = node.finger_names
+    deadline = time.monotonic() + timeout
+    try:
+        while len(rows) < samples and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if len(rows) < samples:
+        raise RuntimeError(f'recorded {len(rows)} of {samples} samples within {timeout} s; '
+                           'are /hand/tactile, /joint_states and /hand/motor_states published?')
+    stamps, taxels, joints, motors = zip(*rows)
+    return Recording(finger_names=names, stamps_ns=stamps, taxels=taxels,
+                     distal_joints=joints, distal_motors=motors)
+
+
+_SETTINGS_FIELDS = ('percentile', 'factor', 'tactile_floor', 'tactile_margin', 'hall_floor',
+                    'hall_margin')
+
+
+def calibrate_main(args=None):
+    """calibrate_contacts: no-contact data -> a threshold parameter file."""
+    all_args = list(args if args is not None else sys.argv)
+    argv = rclpy.utilities.remove_ros_args(all_args)[1:]
+    default_config = (pathlib.Path(get_package_share_directory('icub_contact_evaluator'))
+                      / 'config' / 'contact_evaluator.yaml')
+    parser = argparse.ArgumentParser(
+        prog='calibrate_contacts',
+        description='Record the hand with nothing touching it (fingers moving freely is '
+        'best) and write per-finger contact thresholds at a multiple of the noise.')
+    parser.add_argument('--output', '-o', required=True, help='parameter YAML file to write')
+    parser.add_argument('--recording', help='calibrate from this .npz recording instead of '
+                        'the live topics')
+    parser.add_argument('--save-recording', help='also write the live recording (.npz) here')
+    parser.add_argument('--samples', type=int, default=250,
+                        help='tactile samples to record (default 250: 5 s at 50 Hz)')
+    parser.add_argument('--timeout', type=float, default=60.0,
+                        help='wall-clock limit of a live recording, s (default 60)')
+    parser.add_argument('--config', default=str(default_config),
+                        help='the evaluator parameter file (filter settings; default: '
+                        'the installed config/contact_evaluator.yaml)')
+    defaults = CalibrationSettings()
+    for field in _SETTINGS_FIELDS:
+        parser.add_argument(f'--{field.replace("_", "-")}', type=float,
+                            default=getattr(defaults, field),
+                            help=f'default {getattr(defaults, field)}')
+    options = parser.parse_args(argv)
+    try:
+        settings = CalibrationSettings(**{field: getattr(options, field)
+                                          for field in _SETTINGS_FIELDS})
+        document = yaml.safe_load(pathlib.Path(options.config).read_text())
+        values = {name: default for name, (default, _) in _PARAMETERS.items()}
+        values.update(document.get('contact_evaluator', {}).get('ros__parameters', {}))
+        hand = load_hand()
+        config, _ = config_from_values(values, len(hand.finger_names))
+        if options.recording:
+            recording = Recording.load(options.recording)
+        else:
+            recording = _record({name: values[name] for name in _PARAMETERS},
+                                options.samples, options.timeout, all_args)
+            if options.save_recording:
+                recording.save(options.save_recording)
+        fingers = [hand.fingers[name] for name in recording.finger_names]
+        calibration = calibrate(recording, fingers, config, settings)
+    except (OSError, ValueError, KeyError, RuntimeError, ParameterException) as error:
+        print(f'calibrate_contacts: {error}', file=sys.stderr)
+        sys.exit(1)
+    pathlib.Path(options.output).write_text(parameters_yaml(calibration))
+    print(f'calibrate_contacts: wrote {options.output} from {calibration.samples} samples')
