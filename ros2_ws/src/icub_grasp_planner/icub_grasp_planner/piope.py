@@ -1,0 +1,39 @@
+"""PIOPE sampling (eq. 15): object offsets over the required uncertainty box."""
+
+import numpy as np
+
+
+def required_piope(localisation, position_control, required=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The PIOPE half-widths e_r (3,) m to plan for.
+
+    A non-zero required e_r is used as given. Otherwise e_r = e_l + e_p per axis:
+    the worst case of a localisation error and a position-control error that add up
+    in the same direction (half-widths of boxes along the palm axes, m).
+    """
+    localisation, position_control, required = (
+        np.asarray(v, dtype=float).reshape(3) for v in (localisation, position_control,
+                                                          required))
+    for name, value in (('localisation_uncertainty', localisation),
+                        ('position_control_uncertainty', position_control),
+                        ('required_piope', required)):
+        if not np.all(np.isfinite(value)) or np.any(value < 0.0):
+            raise ValueError(f'{name} must be finite and non-negative, got {value.tolist()}')
+    return required if np.any(required > 0.0) else localisation + position_control
+
+
+def sample_offsets(half_widths, resolution: float) -> np.ndarray:
+    """Grid of object offsets (S, 3) m over the box +-half_widths (3,) m, eq. (15).
+
+    Per axis the grid has an odd number of equally spaced values from -e to +e, no
+    farther apart than resolution (m), so it always holds the corners, the face
+    centres and the centre; an axis with e = 0 has the single value 0.
+    """
+    half_widths = np.asarray(half_widths, dtype=float).reshape(3)
+    if not (np.isfinite(resolution) and resolution > 0.0):
+        raise ValueError(f'sampling resolution must be positive, got {resolution}')
+    axes = []
+    for half in half_widths:
+        count = 1 if half == 0.0 else 2 * int(np.ceil(half / resolution - 1e-9)) + 1
+        axes.append(np.linspace(-half, half, count))
+    grid = np.meshgrid(*axes, indexing='ij')
+    return np.stack([g.ravel() for g in grid], axis=-1)

@@ -1,0 +1,223 @@
+"""The PlanGrasp action server (/plan_grasp): goal -> conversions -> core -> result.
+
+Busy policy: one plan at a time; a goal that arrives while another is planning is
+rejected (the reason is logged), so a client never waits on a hidden queue. The
+GA runs in the execute callback of a ReentrantCallbackGroup under a
+MultiThreadedExecutor, so feedback, cancel and new goal requests are served while
+it runs; cancel is checked after every generation.
+"""
+
+from collections import OrderedDict
+import threading
+
+from icub_grasp_interfaces.action import PlanGrasp
+from icub_hand_description import load_hand
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from visualization_msgs.msg import MarkerArray
+
+from icub_grasp_planner import conversions
+from icub_grasp_planner.optimiser import plan, PlannerConfig, PlanStatus
+from icub_grasp_planner.piope import required_piope, sample_offsets
+from icub_grasp_planner.template import template_points
+from icub_grasp_planner.touch_sim import quaternion_matrix, TouchConfig, TouchSimulator
+
+CACHE_SIZE = 64       # successful plans kept for identical goals
+
+_PARAMETERS = {
+    'population_size': (8, 'GA individuals per generation'),
+    'max_generations': (60, 'GA generations at most'),
+    'initial_candidates': (512, 'random candidates screened for the first population'),
+    'mutation_eta': (5.0, 'polynomial mutation distribution index, dimensionless'),
+    'stall_generations': (4, 'feasible generations without improvement before stopping'),
+    'stall_tolerance': (0.02, 'relative cost decrease that counts as improvement'),
+    'seed': (1, 'GA seed used when the goal gives a negative one'),
+    'theta0_thumb_bounds': ([np.radians(70.0), np.radians(90.0)],
+                            'thumb opposition bounds, rad'),
+    'theta0_index_bounds': ([0.0, np.radians(15.0)], 'index abduction bounds, rad'),
+    'alpha_bounds': ([0.045, 0.0648], 'spiral scale bounds (joint 1 to tip), m'),
+    'beta_bounds': ([np.pi / 2, np.radians(120.0)], 'spiral angle bounds, rad'),
+    'sampling_resolution': (0.008, 'default PIOPE grid spacing, m'),
+    'time_budget': (10.0, 'default wall-clock budget of a plan, s'),
+    'normal_angle_limit': (np.radians(60.0), 'largest pad-to-surface normal angle, rad'),
+    'antipodal_friction': (0.0, 'friction coefficient of the optional thumb-fingers '
+                                'antipodal check, dimensionless; 0 = off (paper)'),
+    'template_steps': (20, 'phi samples of the touch-phase simulation'),
+    'phi_end': (np.radians(150.0), 'end of the template range, rad'),
+    'trajectory_points': (40, 'points of the output trajectory'),
+    'velocity_scale': (0.5, 'share of each motor max velocity used, 0-1'),
+    'max_acceleration': (5.0, 'acceleration of the fastest motor, rad/s^2'),
+}
+
+
+def check_parameter(name, value) -> str | None:
+    """Why a parameter value is unusable, or None."""
+    if name.endswith('_bounds'):
+        if len(value) != 2 or not value[0] < value[1] or not np.all(np.isfinite(value)):
+            return f'{name} must be [low, high] with low < high'
+    elif name in ('population_size', 'max_generations', 'template_steps',
+                  'trajectory_points') and value < 2:
+        return f'{name} must be at least 2'
+    elif name in _PARAMETERS and not isinstance(value, (list, tuple)) and not value >= 0:
+        return f'{name} must be non-negative'
+    if name == 'velocity_scale' and not 0.0 < value <= 1.0:
+        return 'velocity_scale must be in (0, 1]'
+    return None
+
+
+class PlannerNode(Node):
+    """Plans touch-phase trajectories on /plan_grasp and draws them on ~/markers."""
+
+    def __init__(self):
+        super().__init__('planner')
+        self.hand = load_hand()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        for name, (default, description) in _PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        self._busy = threading.Lock()
+        self._cache = OrderedDict()          # successful plans, least recently used first
+        # Latched: RViz (or a test) that subscribes later still gets the last plan.
+        self._markers = self.create_publisher(
+            MarkerArray, '~/markers',
+            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._server = ActionServer(
+            self, PlanGrasp, '/plan_grasp', execute_callback=self.execute_callback,
+            goal_callback=self.goal_callback, cancel_callback=self.cancel_callback,
+            callback_group=ReentrantCallbackGroup())
+        self.get_logger().info('planner ready on /plan_grasp')
+
+    def _on_set_parameters(self, parameters):
+        for parameter in parameters:
+            reason = check_parameter(parameter.name, parameter.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _value(self, name):
+        return self.get_parameter(name).value
+
+    def config(self, goal) -> PlannerConfig:
+        """The planner configuration for one goal (its seed and budget override ours)."""
+        touch = TouchConfig(phi_end=self._value('phi_end'), steps=self._value('template_steps'),
+                            normal_angle_limit=self._value('normal_angle_limit'),
+                            antipodal_friction=self._value('antipodal_friction'))
+        return PlannerConfig(
+            population_size=self._value('population_size'),
+            initial_candidates=self._value('initial_candidates'),
+            mutation_eta=self._value('mutation_eta'),
+            max_generations=self._value('max_generations'),
+            stall_generations=self._value('stall_generations'),
+            stall_tolerance=self._value('stall_tolerance'),
+            seed=goal.random_seed if goal.random_seed >= 0 else self._value('seed'),
+            theta0_bounds={'thumb': tuple(self._value('theta0_thumb_bounds')),
+                           'index': tuple(self._value('theta0_index_bounds'))},
+            alpha_bounds=tuple(self._value('alpha_bounds')),
+            beta_bounds=tuple(self._value('beta_bounds')),
+            time_budget=goal.time_budget or self._value('time_budget'),
+            touch=touch, trajectory_points=self._value('trajectory_points'),
+            velocity_scale=self._value('velocity_scale'),
+            max_acceleration=self._value('max_acceleration'))
+
+    def goal_callback(self, goal):
+        """Reject invalid goals and goals that arrive while a plan runs.
+
+        An accepted goal holds the busy lock from here until its execute callback ends.
+        """
+        reason = conversions.validate_goal(goal, self.hand.finger_names)
+        if reason is None and not self._busy.acquire(blocking=False):
+            reason = 'planner busy with another goal (one plan at a time); retry later'
+        if reason:
+            self.get_logger().warning(f'rejected PlanGrasp goal: {reason}')
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def cancel_callback(self, goal_handle):
+        """Accept every cancel request; the GA stops within one chunk of samples."""
+        return CancelResponse.ACCEPT
+
+    def execute_callback(self, goal_handle):
+        """Plan one goal in this worker thread, with feedback every generation."""
+        try:
+            return self._execute(goal_handle)
+        except ValueError as error:
+            # Validation passed, yet the core refused the goal: report it, keep serving.
+            self.get_logger().error(f'PlanGrasp goal failed: {error}')
+            goal_handle.abort()
+            return conversions.invalid_result(str(error))
+        finally:
+            self._busy.release()
+
+    def _execute(self, goal_handle):
+        goal = goal_handle.request
+        config = self.config(goal)
+        e_r = required_piope(conversions.vector(goal.localisation_uncertainty),
+                             conversions.vector(goal.position_control_uncertainty),
+                             conversions.vector(goal.required_piope))
+        resolution = goal.sampling_resolution or self._value('sampling_resolution')
+        key = conversions.cache_key(goal, resolution, config.seed)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            goal_handle.succeed()
+            return conversions.result_message(self._cache[key], e_r, from_cache=True)
+        model = conversions.object_model(goal)
+        position, quaternion = conversions.pose_of(goal)
+        rotation = quaternion_matrix(quaternion)
+        simulator = TouchSimulator(self.hand, model, position, rotation, config.touch)
+        grasp_points = conversions.grasp_points_in_order(goal, self.hand.finger_names)
+
+        def on_progress(progress):
+            goal_handle.publish_feedback(PlanGrasp.Feedback(
+                generation=progress.generation, evaluations=progress.evaluations,
+                best_cost=progress.best_cost, best_coverage=progress.best_coverage))
+
+        result = plan(self.hand, simulator, grasp_points, sample_offsets(e_r, resolution), config,
+                      should_stop=lambda: goal_handle.is_cancel_requested,
+                      on_progress=on_progress)
+        if result.trajectory is not None:
+            self._publish_markers(model, position, rotation, e_r, grasp_points, result,
+                                  simulator, config)
+        message = conversions.result_message(result, e_r)
+        self.get_logger().info(
+            f'plan {goal.object_id or "object"}: {result.status.value}, coverage '
+            f'{result.coverage:.2f}, error {1000 * result.mean_error:.1f} mm, '
+            f'{result.planning_time:.2f} s')
+        if result.status is PlanStatus.CANCELED:
+            goal_handle.canceled()
+        elif result.status is PlanStatus.SUCCESS:
+            self._cache[key] = result
+            if len(self._cache) > CACHE_SIZE:
+                self._cache.popitem(last=False)
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return message
+
+    def _publish_markers(self, model, position, rotation, e_r, grasp_points, result, simulator,
+                         config):
+        phi = config.touch.phi
+        paths = [template_points(chain, result.theta0[f], result.alpha[f], result.beta[f], phi)
+                 for f, chain in enumerate(simulator.chains)]
+        self._markers.publish(conversions.markers(
+            self.get_clock().now().to_msg(), model, position, rotation, e_r,
+            grasp_points, result, paths))
+
+
+def main(args=None):
+    """Run the planner node."""
+    rclpy.init(args=args)
+    node = PlannerNode()
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,314 @@
+"""The touch-phase simulator (eq. 12), vectorised over candidates, PIOPE samples and steps.
+
+Every finger follows its template path (eqs. 13, 14) and stops at its first contact.
+Phalanges are capsules of the hand's ``phalanx_radius`` around their axes, each axis
+sampled at a few points; the object is a convex polyhedron (half-spaces) and the
+table a half-space under the object's bottom face. The distance of a point to the
+polyhedron is the largest distance to its face planes: exact over the faces,
+slightly short near edges and corners (an edge is approached as if its two faces
+extended), which errs toward earlier contact. The first step in contact is found
+on a coarse phi grid (phalanx middles and ends) and refined by regula falsi on the
+clearance between the last free and the first touching step. At that posture the
+contact point is the point of the object surface nearest the touching phalanx (the
+mean over that phalanx's points within ``CONTACT_TOLERANCE`` of the nearest, so that
+a pad lying flat on a face touches at its middle, projected onto the polyhedron).
+
+A finger's touch is good when its first contact is with the object (not the
+table), on the distal link (the fingertip pad), not at the path's first posture
+(it would start inside the object), and the pad normal is within
+``normal_angle_limit`` of the inward surface normal. A sample grasps stably when
+every finger's touch is good and the palm does not overlap the object. Optionally
+(``antipodal_friction`` > 0, not in the paper) the thumb must also oppose the other
+fingers within friction cones, a force-balance check the paper's rule lacks.
+"""
+
+from dataclasses import dataclass
+
+from icub_hand_description import HandDescription
+import numpy as np
+
+from icub_grasp_planner.kinematics import finger_chains
+from icub_grasp_planner.objects import ObjectModel
+from icub_grasp_planner.template import first_run, template_motors
+
+CONTACT_TOLERANCE = 0.0005     # m: points this close to the nearest one share the contact
+REFINEMENT_ITERATIONS = 2      # regula falsi steps on the contact angle
+MAX_CHUNK_ELEMENTS = 4_000_000  # largest candidate x sample x step x point x plane array
+SURFACE_PROJECTIONS = 4        # face projections that put a contact point on the object
+
+
+@dataclass(frozen=True)
+class TouchConfig:
+    """Sampling of the template and the stability rule of the simulator."""
+
+    phi_start: float = 0.0                   # rad, template angle of the first step
+    phi_end: float = np.radians(150.0)       # rad, template angle of the last step
+    steps: int = 20                          # samples of phi along the path
+    points_per_phalanx: int = 3              # samples along each phalanx axis
+    normal_angle_limit: float = np.radians(60.0)   # rad, pad normal vs surface normal
+    antipodal_friction: float = 0.0          # friction coefficient of the antipodal check; 0 = off
+
+    def __post_init__(self):
+        if not (np.isfinite(self.phi_start) and np.isfinite(self.phi_end)
+                and self.phi_end > self.phi_start):
+            raise ValueError(f'phi_end must exceed phi_start, got {self.phi_start}, '
+                             f'{self.phi_end}')
+        if self.steps < 2 or self.points_per_phalanx < 2:
+            raise ValueError('steps and points_per_phalanx must be at least 2')
+        if not (np.isfinite(self.antipodal_friction) and self.antipodal_friction >= 0.0):
+            raise ValueError(f'antipodal_friction must be >= 0, got {self.antipodal_friction}')
+        if not 0.0 < self.normal_angle_limit <= np.pi:
+            raise ValueError(f'normal_angle_limit must be in (0, pi], got '
+                             f'{self.normal_angle_limit}')
+
+    @property
+    def phi(self) -> np.ndarray:
+        """Template angles (T,) rad of the steps."""
+        return np.linspace(self.phi_start, self.phi_end, self.steps)
+
+
+@dataclass(frozen=True)
+class TouchOutcome:
+    """Result for P candidates x S samples x F fingers.
+
+    contacts (P, S, F, 3) m in the object frame: the contact point, or for a finger
+    that touches nothing the fingertip at the end of its path (NaN for a finger
+    whose spiral is nowhere reachable); touched (P, S, F):
+    first contact found on the object; good (P, S, F): a good fingertip touch;
+    contact_phi (P, S, F) rad; stable (P, S); palm_clear (S,).
+    """
+
+    contacts: np.ndarray
+    touched: np.ndarray
+    good: np.ndarray
+    contact_phi: np.ndarray
+    stable: np.ndarray
+    palm_clear: np.ndarray
+
+
+def quaternion_matrix(quaternion) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = np.asarray(quaternion, dtype=float) / np.linalg.norm(quaternion)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+class Interrupted(Exception):
+    """A simulation stopped by its interrupt callback."""
+
+
+class TouchSimulator:
+    """Touch phase of the hand's fingers on one object at an estimated pose (palm frame)."""
+
+    def __init__(self, hand: HandDescription, model: ObjectModel, position, rotation,
+                 config: TouchConfig = TouchConfig()):
+        self.hand = hand
+        self.chains = list(finger_chains(hand).values())
+        self.model = model
+        self.config = config
+        self.position = np.asarray(position, dtype=float)
+        self.rotation = np.asarray(rotation, dtype=float)
+        self.radius = np.array([c.finger.phalanx_radius for c in self.chains])
+        # Face planes at the estimated pose, then the table as the half-space under the
+        # object's bottom face (its distance n.x - d is the height above the table).
+        up = self.rotation[:, 2]
+        normals = np.vstack([model.normals @ self.rotation.T, up])
+        offsets = np.concatenate([model.offsets + normals[:-1] @ self.position,
+                                  [model.bottom + up @ self.position]])
+        self.plane_normals, self.plane_offsets = normals, offsets
+        self.fractions = np.linspace(0.0, 1.0, config.points_per_phalanx)
+
+    def palm_clear(self, offsets) -> np.ndarray:
+        """Whether the palm box misses the object (S,) at each offset (S, 3) m.
+
+        Separating-axis test on the palm's and the object's face normals.
+        """
+        corners = (self.rotation @ self.model.vertices.T).T + self.position
+        half = self.hand.palm_size / 2.0
+        axes = np.vstack([np.eye(3), self.plane_normals[:-1]])              # (A, 3)
+        box_center = axes @ self.hand.palm_center
+        box_radius = np.abs(axes) @ half
+        projected = corners @ axes.T                                        # (V, A)
+        shift = np.asarray(offsets, dtype=float) @ axes.T                   # (S, A)
+        low = projected.min(axis=0) + shift
+        high = projected.max(axis=0) + shift
+        separated = (low > box_center + box_radius) | (high < box_center - box_radius)
+        return separated.any(axis=-1)
+
+    def _paths(self, theta0, alpha, beta, phi):
+        """Reachability (P, F, T) and phalanx points (P, F, T, L, K, 3) m along phi (T,)."""
+        run, points = [], []
+        for f, chain in enumerate(self.chains):
+            a, b, t0 = alpha[..., f, None], beta[..., f, None], theta0[..., f, None]
+            q, m, reachable = template_motors(chain, a, b, phi)
+            run.append(reachable)
+            points.append(chain.phalanx_points(t0, q, m, self.fractions))
+        return np.stack(run, -2), np.stack(points, -5)
+
+    def simulate(self, theta0, alpha, beta, offsets, interrupt=None) -> TouchOutcome:
+        """Simulate candidates (P, F) each of theta0, alpha (m), beta (rad) at offsets (S, 3) m.
+
+        Samples are simulated in chunks that bound the memory used; interrupt() is
+        called between chunks and raises Interrupted when it returns True.
+        """
+        theta0, alpha, beta = (np.asarray(v, dtype=float) for v in (theta0, alpha, beta))
+        offsets = np.asarray(offsets, dtype=float).reshape(-1, 3)
+        per_sample = (theta0.shape[0] * len(self.chains) * self.config.steps * 3
+                      * (self.config.points_per_phalanx - 1))
+        chunk = max(1, MAX_CHUNK_ELEMENTS // (per_sample * self.plane_normals.shape[0]))
+        parts = []
+        for start in range(0, offsets.shape[0], chunk):
+            if interrupt is not None and parts and interrupt():
+                raise Interrupted('touch simulation interrupted')
+            parts.append(self._simulate(theta0, alpha, beta, offsets[start:start + chunk]))
+        if len(parts) == 1:
+            return parts[0]
+        return TouchOutcome(
+            contacts=np.concatenate([p.contacts for p in parts], 1),
+            touched=np.concatenate([p.touched for p in parts], 1),
+            good=np.concatenate([p.good for p in parts], 1),
+            contact_phi=np.concatenate([p.contact_phi for p in parts], 1),
+            stable=np.concatenate([p.stable for p in parts], 1),
+            palm_clear=np.concatenate([p.palm_clear for p in parts]))
+
+    def _simulate(self, theta0, alpha, beta, offsets) -> TouchOutcome:
+        """Simulate one chunk of samples (see simulate)."""
+        phi = self.config.phi
+        reachable, points = self._paths(theta0, alpha, beta, phi)
+        run = first_run(reachable)                                          # (P, F, T)
+        # Coarse search over the steps: the points at the middle and end of every
+        # phalanx (joint 1 does not move), in float32 since it is the bulk of the work.
+        moving = points[..., 1:, :].reshape(points.shape[:3] + (-1, 3)).astype(np.float32)
+        sample_planes = self.plane_offsets + offsets @ self.plane_normals.T   # (S, planes)
+        # Planes outermost, so that every step is one elementwise pass over (P,S,F,T,N).
+        projected = np.moveaxis(moving @ self.plane_normals.T.astype(np.float32), -1, 0)
+        planes = sample_planes.T.astype(np.float32)[:, None, :, None, None, None]
+        table = projected[-1][:, None] - planes[-1]                         # (P,S,F,T,N)
+        obstacle = projected[0][:, None] - planes[0]
+        for k in range(1, projected.shape[0] - 1):
+            np.maximum(obstacle, projected[k][:, None] - planes[k], out=obstacle)
+        np.minimum(obstacle, table, out=obstacle)
+        clearance = obstacle.min(axis=-1) - self.radius[:, None].astype(np.float32)
+        clearance = np.where(run[:, None], clearance, np.inf)               # (P,S,F,T)
+        touching = clearance <= 0.0
+        touched_any = touching.any(axis=-1)
+        first = np.argmax(touching, axis=-1)                                # (P,S,F)
+        starts_inside = touched_any & (first == np.argmax(run, axis=-1)[:, None])
+        touched = touched_any & ~starts_inside
+        before = np.maximum(first - 1, 0)
+        run_end = phi[reachable.shape[-1] - 1 - np.argmax(run[..., ::-1], axis=-1)]
+        low = np.where(touched, phi[before], run_end[:, None])
+        high = np.where(touched, phi[first], run_end[:, None])
+        g_low = np.take_along_axis(clearance, before[..., None], -1)[..., 0].astype(float)
+        g_high = np.take_along_axis(clearance, first[..., None], -1)[..., 0].astype(float)
+        states = [self._refine(f, theta0, alpha, beta, sample_planes, low[..., f],
+                               high[..., f], g_low[..., f], g_high[..., f], touched[..., f])
+                  for f in range(len(self.chains))]
+        contact_phi = np.stack([state[0] for state in states], -1)
+        contacts_palm = np.stack([state[1] for state in states], -2)        # (P,S,F,3)
+        on_object = touched & ~np.stack([state[2] for state in states], -1)
+        good = on_object & np.stack([state[3] for state in states], -1)
+        if self.config.antipodal_friction > 0.0:
+            normals = np.stack([state[4] for state in states], -2)           # (P,S,F,3)
+            good = good & self.antipodal(contacts_palm, normals)[..., None]
+        palm_clear = self.palm_clear(offsets)
+        contacts = (contacts_palm - self.position - offsets[:, None, :]) @ self.rotation
+        contacts = np.where(run.any(axis=-1)[:, None, :, None], contacts, np.nan)
+        return TouchOutcome(contacts=contacts, touched=on_object, good=good,
+                            contact_phi=contact_phi,
+                            stable=good.all(axis=-1) & palm_clear[None, :],
+                            palm_clear=palm_clear)
+
+    def antipodal(self, contacts, normals) -> np.ndarray:
+        """Whether thumb and the other fingers (as one) oppose within friction cones (P, S).
+
+        The two virtual fingers: the first finger (the thumb) and the mean of the
+        others; contacts (P, S, F, 3) m, outward normals (P, S, F, 3). Antipodal when
+        the line between the two contact points lies inside both friction cones of
+        half-angle atan(antipodal_friction) (Nguyen's two-finger condition).
+        """
+        inward_thumb = -normals[..., 0, :]
+        inward_rest = -normals[..., 1:, :].mean(axis=-2)
+        inward_rest /= np.maximum(np.linalg.norm(inward_rest, axis=-1, keepdims=True), 1e-12)
+        line = contacts[..., 1:, :].mean(axis=-2) - contacts[..., 0, :]
+        line /= np.maximum(np.linalg.norm(line, axis=-1, keepdims=True), 1e-12)
+        cone = np.cos(np.arctan(self.config.antipodal_friction))
+        return (((inward_thumb * line).sum(-1) >= cone)
+                & ((inward_rest * -line).sum(-1) >= cone))
+
+    def _refine(self, f, theta0, alpha, beta, sample_planes, low, high, g_low, g_high,
+                touched):
+        """Regula falsi on phi between the last free and first touching step of finger f.
+
+        Returns the contact phi (P, S), the contact point (P, S, 3) m in the palm
+        frame (the fingertip where the finger touches nothing), whether the contact
+        is with the table (P, S), whether it is a good fingertip touch (P, S) and the
+        outward surface normal (P, S, 3) there.
+        """
+        frame = self.chains[f].frame(theta0[:, f, None])
+        for _ in range(REFINEMENT_ITERATIONS):
+            with np.errstate(invalid='ignore', divide='ignore'):
+                share = np.where(touched, np.clip(g_low / (g_low - g_high), 0.0, 1.0), 1.0)
+            phi = low + share * (high - low)
+            points, _ = self._posture(f, frame, alpha, beta, phi)
+            projected = points @ self.plane_normals.T - sample_planes[:, None, None, :]
+            clearance = np.minimum(projected[..., :-1].max(axis=-1), projected[..., -1]).min(
+                axis=(-1, -2)) - self.chains[f].finger.phalanx_radius
+            free = touched & (clearance > 0.0)
+            low, g_low = np.where(free, phi, low), np.where(free, clearance, g_low)
+            high, g_high = np.where(free, high, phi), np.where(free, g_high, clearance)
+        phi = np.where(touched, high, low)
+        point, hits_table, good, tip, normal = self._finger_state(f, frame, alpha, beta, phi,
+                                                                  sample_planes)
+        return phi, np.where(touched[..., None], point, tip), hits_table, good, normal
+
+    def _posture(self, f, frame, alpha, beta, phi):
+        """Phalanx points (P, S, L, K, 3) m and pad normals (P, S, 3) of finger f at phi.
+
+        frame: finger f's flexion frame per candidate, each (P, 1, 3).
+        """
+        chain = self.chains[f]
+        q1, distal, _ = template_motors(chain, alpha[:, f, None], beta[:, f, None], phi)
+        return (chain.phalanx_points(None, q1, distal, self.fractions, frame),
+                chain.pad_normal(None, q1, distal, frame))
+
+    def _onto_object(self, point, sample_faces):
+        """Move points (P, S, 3) m outside the object onto it by projections onto faces.
+
+        The face-plane projection of a point beyond an edge lies outside the face;
+        a few projections onto the most violated face bring it onto the edge.
+        """
+        normals = self.plane_normals[:-1]
+        for _ in range(SURFACE_PROJECTIONS):
+            excess = point @ normals.T - sample_faces                        # (P, S, faces)
+            worst = np.argmax(excess, axis=-1)
+            amount = np.maximum(np.take_along_axis(excess, worst[..., None], -1), 0.0)
+            point = point - amount * normals[worst]
+        return point
+
+    def _finger_state(self, f, frame, alpha, beta, phi, sample_planes):
+        """Contact point, table contact, tip quality, fingertip, surface normal at phi (P, S)."""
+        points, pad = self._posture(f, frame, alpha, beta, phi)
+        projected = points @ self.plane_normals.T - sample_planes[:, None, None, :]
+        obj, table = projected[..., :-1].max(axis=-1), projected[..., -1]
+        nearest = np.minimum(obj, table)                                     # (P,S,L,K)
+        link = np.argmin(nearest.min(axis=-1), axis=-1)                      # (P,S)
+
+        def on_link(array):
+            index = link.reshape(link.shape + (1,) * (array.ndim - link.ndim))
+            return np.take_along_axis(array, index, axis=link.ndim)[:, :, 0]
+
+        link_nearest, link_obj = on_link(nearest), on_link(obj)              # (P,S,K)
+        link_table, link_points = on_link(table), on_link(points)            # (P,S,K,3)
+        closest = link_nearest.min(axis=-1)
+        weight = (link_nearest <= closest[..., None] + CONTACT_TOLERANCE).astype(float)
+        face_normal = self.plane_normals[np.argmax(on_link(projected)[..., :-1], axis=-1)]
+        surface = link_points - link_obj[..., None] * face_normal            # (P,S,K,3)
+        point = (weight[..., None] * surface).sum(-2) / weight.sum(-1)[..., None]
+        point = self._onto_object(point, sample_planes[:, :-1])
+        best = np.argmin(link_nearest, axis=-1)[..., None]
+        normal = np.take_along_axis(face_normal, best[..., None], -2)[..., 0, :]
+        hits_table = np.take_along_axis(link_table < link_obj, best, -1)[..., 0]
+        aligned = -(pad * normal).sum(-1) >= np.cos(self.config.normal_angle_limit)
+        return point, hits_table, (link == 2) & aligned, points[..., -1, -1, :], normal
