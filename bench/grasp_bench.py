@@ -95,13 +95,14 @@ def call(node, service_type, name: str, timeout: float):
 def bench_object(node, folder: pathlib.Path, name: str, rtf: float) -> tuple[dict, dict, float]:
     """(planned entry, baseline entry, planning wall s) for one preset object."""
     target = preset(name)
-    x, y, z = target.position
-    base = [-float(x), float(y), float(target.height / 2.0 + z)]
+    # the scene files stand the object at the world origin
+    base, orientation = target.palm_pose([0.0, 0.0, target.height / 2.0])
     scene = 'scene_cube' if name == 'cube' else 'scene_octagon'
     processes = [
         start(folder, 'icub_hand_sim', 'hand_sim_node', {
             'use_sim_time': True, 'real_time_factor': rtf, 'lockstep': True,
-            'initial_scene': scene, 'initial_base_position': base}),
+            'initial_scene': scene, 'initial_base_position': base.tolist(),
+            'initial_base_orientation': list(orientation)}),
         start(folder, 'icub_contact_evaluator', 'contact_evaluator_node',
               {'use_sim_time': True}),
         start(folder, 'icub_grasp_controller', 'grasp_controller_node', {'use_sim_time': True}),

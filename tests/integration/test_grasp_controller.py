@@ -207,11 +207,11 @@ def test_invalid_goal_rejected_with_the_field(scripted, ros_node, mutate, reason
 
 # ----- with hand_sim_node, contact_evaluator_node and planner_node -----
 
-def nominal_base_position(preset):
-    """hand_base (world) that puts the preset, standing at the world origin, at its
-    nominal palm-frame position with the palm facing down (palm y, z = world -y, -z)."""
-    x, y, z = preset.position
-    return [-float(x), float(y), float(preset.height / 2.0 + z)]
+def nominal_palm_pose(preset):
+    """hand_base pose (world) that puts the preset, standing at the world origin, at its
+    nominal pose in the palm frame: position list (3,), quaternion list (x, y, z, w)."""
+    position, orientation = preset.palm_pose([0.0, 0.0, preset.height / 2.0])
+    return position.tolist(), list(orientation)
 
 
 @pytest.fixture
@@ -222,7 +222,8 @@ def rig(ros_node, launch):
     processes = {
         'sim': launch('icub_hand_sim', 'hand_sim_node', parameters={
             'use_sim_time': True, 'real_time_factor': 1.0, 'lockstep': True,
-            'initial_scene': 'scene_cube', 'initial_base_position': nominal_base_position(cube)}),
+            'initial_scene': 'scene_cube', 'initial_base_position': nominal_palm_pose(cube)[0],
+            'initial_base_orientation': nominal_palm_pose(cube)[1]}),
         'evaluator': launch('icub_contact_evaluator', 'contact_evaluator_node',
                             parameters={'use_sim_time': True}),
         'controller': launch('icub_grasp_controller', 'grasp_controller_node',
@@ -265,10 +266,11 @@ def test_sim_planned_cube_reaches_hold_and_stays_when_lifted(rig, ros_node, laun
     before = wait_for_message(ros_node, ObjectPoses, '/sim/object_poses', timeout=5.0)
     lift = PoseStamped()
     lift.header.frame_id = 'world'
-    base = nominal_base_position(cube)
+    base, orientation = nominal_palm_pose(cube)
     lift.pose.position.x, lift.pose.position.y, lift.pose.position.z = \
         base[0], base[1], base[2] + 0.05
-    lift.pose.orientation.x, lift.pose.orientation.w = 1.0, 0.0
+    (lift.pose.orientation.x, lift.pose.orientation.y, lift.pose.orientation.z,
+     lift.pose.orientation.w) = orientation
     ros_node.create_publisher(PoseStamped, '/hand/base_pose_command', 10).publish(lift)
     after = wait_for_message(
         ros_node, ObjectPoses, '/sim/object_poses', timeout=20.0,

@@ -127,7 +127,7 @@ def test_planned_goal_touches_grasps_and_holds():
 
 
 def test_desired_force_is_eq_22_clamped():
-    machine, transitions = make_machine(desired_force_max=200.0)
+    machine, transitions = make_machine(desired_force_min=20.0, desired_force_max=200.0)
     plant = Plant(CONTACTS, touch_force=40.0)
     start_planned(machine, hardness=0.5)
     run(machine, plant, 0.0, 5.0, stop=lambda m: m.phase is Phase.GRASP)
@@ -223,7 +223,7 @@ def test_force_above_lost_force_keeps_holding_without_in_contact():
 
 
 def test_grasp_timeout_when_the_force_never_settles():
-    machine, _ = make_machine(grasp_timeout=1.0)
+    machine, _ = make_machine(grasp_timeout=1.0, desired_force_min=20.0)
     plant = Plant(CONTACTS, stiffness=0.0, touch_force=5.0)   # force stuck far below g_d
     start_planned(machine)
     run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase is Phase.STOPPED)

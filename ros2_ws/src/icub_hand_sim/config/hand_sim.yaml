@@ -10,7 +10,7 @@ hand_sim:
     seed: 0
     timestep_s: 0.002               # s, physics step
     tactile_noise_std: 0.5          # 8-bit counts
-    tactile_full_scale_force_n: 3.0 # N on one taxel that reads 255
+    tactile_full_scale_force_n: 1.0 # N on one taxel that reads 255
     initial_base_position: [0.0, 0.0, 0.15]       # m, world
     initial_base_orientation: [1.0, 0.0, 0.0, 0.0]  # (x, y, z, w): palm facing down
     initial_scene: scene            # scene, scene_cube, scene_octagon, scene_hanoi

@@ -52,7 +52,7 @@ PARAMETERS = {
     'seed': (0, 'seed of the tactile noise and of the position error (reset re-seeds)', False),
     'timestep_s': (0.002, 's, MuJoCo physics timestep', False),
     'tactile_noise_std': (0.5, '8-bit counts, Gaussian noise of every taxel', False),
-    'tactile_full_scale_force_n': (3.0, 'N on one taxel that reads 255', False),
+    'tactile_full_scale_force_n': (1.0, 'N on one taxel that reads 255', False),
     'initial_base_position': ([0.0, 0.0, 0.15], 'm, world position of hand_base at start '
                               'and after reset', False),
     'initial_base_orientation': ([1.0, 0.0, 0.0, 0.0], 'quaternion (x, y, z, w) of hand_base '

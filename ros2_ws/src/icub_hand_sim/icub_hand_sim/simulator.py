@@ -48,7 +48,7 @@ class SimConfig:
     control_period: float = 0.02              # s; sensors are sampled once per period
     seed: int = 0
     tactile_noise_std: float = 0.5            # 8-bit counts
-    tactile_full_scale_force: float = 3.0     # N on one taxel that reads 255
+    tactile_full_scale_force: float = 1.0     # N on one taxel that reads 255
     base_linear_speed: float = 0.10           # m/s, stand-in arm
     base_angular_speed: float = 1.0           # rad/s
     position_error: tuple = (0.0, 0.0, 0.0)   # m, half-widths of the uniform e_p per axis
