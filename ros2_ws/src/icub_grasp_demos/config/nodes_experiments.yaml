@@ -1,0 +1,23 @@
+# Node parameters of Experiments A and B (scripts/experiment_a.sh, experiment_b.sh), loaded
+# after each node's own config/<node>.yaml. The hand stays where it is put (no position
+# error), as in the paper's bench set-up; the simulator runs as fast as the graph allows.
+hand_sim:
+  ros__parameters:
+    real_time_factor: 0.0              # sim s per wall s; 0 = as fast as possible
+    lockstep: true                     # one control period per controller command
+    lockstep_timeout_s: 1.0            # s (wall)
+    clock_period_s: 0.02               # s of sim time between /clock messages
+    position_error_m: [0.0, 0.0, 0.0]  # m, e_p half-widths: none in Experiments A and B
+    base_linear_speed: 0.2             # m/s, stand-in arm
+    seed: 1
+    initial_base_position: [0.0, 0.0, 0.15]      # m
+    initial_base_orientation: [1.0, 0.0, 0.0, 0.0]   # palm facing down
+# At real_time_factor 0 the simulator runs as fast as lockstep with the controller allows;
+# on a loaded machine the contact stream may then lag by a few control periods.
+contact_evaluator:
+  ros__parameters:
+    stale_timeout: 0.5                 # s (node clock), inputs older than this are stale
+grasp_controller:
+  ros__parameters:
+    contacts_timeout: 0.5              # s (node clock): longest gap between /hand/contacts
+    stale_wall_timeout: 2.0            # s (wall): longest gap of /hand/contacts or the clock

@@ -1,0 +1,24 @@
+# Node parameters of the Towers of Hanoi demo (scripts/hanoi_demo.sh), loaded after each
+# node's own config/<node>.yaml. The stand-in arm has a seeded position-control error e_p
+# (the client reads it and the arm's speed from hand_sim); the client adds the
+# localisation error e_l (its --localisation-error option).
+hand_sim:
+  ros__parameters:
+    real_time_factor: 0.0              # sim s per wall s; 0 = as fast as possible
+    lockstep: true                     # one control period per controller command
+    lockstep_timeout_s: 1.0            # s (wall)
+    clock_period_s: 0.02               # s of sim time between /clock messages
+    position_error_m: [0.003, 0.002, 0.001]   # m, e_p half-widths (x, y, z), world axes
+    base_linear_speed: 0.2             # m/s, stand-in arm
+    seed: 3
+    initial_base_position: [0.0, 0.0, 0.15]      # m
+    initial_base_orientation: [1.0, 0.0, 0.0, 0.0]   # palm facing down
+# At real_time_factor 0 the simulator runs as fast as lockstep with the controller allows;
+# on a loaded machine the contact stream may then lag by a few control periods.
+contact_evaluator:
+  ros__parameters:
+    stale_timeout: 0.5                 # s (node clock), inputs older than this are stale
+grasp_controller:
+  ros__parameters:
+    contacts_timeout: 0.5              # s (node clock): longest gap between /hand/contacts
+    stale_wall_timeout: 2.0            # s (wall): longest gap of /hand/contacts or the clock

@@ -1,0 +1,126 @@
+"""experiment_b: paper Fig. 9, the actual PIOPE of the planned strategy and of the baseline.
+
+Per object and strategy: grasp with the object at offsets of an XY grid around
+its estimated position (a flood fill from the zero offset, or --full-grid),
+judge each by the three criteria, and map the grasped offsets. Writes
+experiment_b.json, piope_grid.csv and fig9_<object>.png into --results.
+"""
+
+import argparse
+import pathlib
+import sys
+import time
+
+from icub_grasp_interfaces.action import ExecuteGrasp
+from icub_grasp_planner.objects import preset as object_preset
+import numpy as np
+
+from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSettings, \
+    scene_object
+from icub_grasp_demos.node_client import NodeClient, NodeError, run
+from icub_grasp_demos.poses import yaw_pose
+from icub_grasp_demos.protocol import grasp_region, region_area
+from icub_grasp_demos.report import plot_piope, write_csv, write_json
+
+TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
+STRATEGIES = {'planned': ExecuteGrasp.Goal.PLANNED, 'baseline': ExecuteGrasp.Goal.BASELINE}
+
+
+def parse_args(argv):
+    """Command-line options."""
+    parser = argparse.ArgumentParser(prog='experiment_b', description=__doc__.splitlines()[0])
+    parser.add_argument('--results', type=pathlib.Path, required=True, help='output folder')
+    parser.add_argument('--objects', nargs='+', default=['cube', 'octagon'],
+                        help='planner presets (default: cube octagon)')
+    parser.add_argument('--strategies', nargs='+', default=list(STRATEGIES),
+                        choices=list(STRATEGIES))
+    parser.add_argument('--step', type=float, default=0.001, help='grid spacing, m')
+    parser.add_argument('--extent', type=float, default=2.0,
+                        help='grid half-widths as a multiple of the required PIOPE')
+    parser.add_argument('--full-grid', action='store_true',
+                        help='test every grid point, not only the connected region')
+    parser.add_argument('--hold', type=float, default=2.0, help='hold time, s of sim time')
+    parser.add_argument('--hardness', type=float, default=0.0,
+                        help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
+    parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
+    return parser.parse_args(argv)
+
+
+def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, rows: list,
+               start: float) -> dict:
+    """The actual PIOPE {(i, j): grasped} of one strategy; appends a row per grasp to rows."""
+    def is_grasped(offset_xy) -> bool:
+        offset = np.array([offset_xy[0], offset_xy[1], 0.0])
+        estimated = estimate_for_offset(preset, true_pose, offset)
+        grasper.new_scene([scene_object(preset.name, preset, true_pose)])
+        outcome = grasper.grasp(preset, preset.name, estimated, plan, STRATEGIES[strategy],
+                                measure=False)
+        rows.append({'object': preset.name, 'strategy': strategy,
+                     'offset_x_mm': offset[0] * 1e3, 'offset_y_mm': offset[1] * 1e3,
+                     'success': outcome.judgement.success, 'failed': outcome.failed_text})
+        print(f'[experiment_b] {preset.name} {strategy} offset ({offset[0] * 1e3:+.1f}, '
+              f'{offset[1] * 1e3:+.1f}) mm: '
+              f'{"ok" if outcome.judgement.success else outcome.failed_text} '
+              f'({time.monotonic() - start:.0f} s)', flush=True)
+        return outcome.judgement.success
+
+    extent = np.asarray(preset.required_piope[:2]) * args.extent
+    return grasp_region(is_grasped, args.step, extent, args.full_grid)
+
+
+def run_grid(client: NodeClient, args) -> int:
+    """Map the actual PIOPE of every object and strategy; 1 on a node failure."""
+    start = time.monotonic()
+    client.wait_ready(args.ready_timeout)
+    client.wait_for_subscribers()
+    grasper = Grasper(client, GraspSettings(hold_time=args.hold, hardness=args.hardness))
+    args.results.mkdir(parents=True, exist_ok=True)
+    rows, results = [], {}
+    for name in args.objects:
+        preset = object_preset(name)
+        true_pose = yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
+        plan = grasper.plan(preset)
+        regions = {strategy: map_region(grasper, preset, true_pose, plan, strategy, args,
+                                        rows, start)
+                   for strategy in args.strategies}
+        areas = {s: region_area(r, args.step) * 1e6 for s, r in regions.items()}
+        ratio = (areas['planned'] / areas['baseline']
+                 if areas.get('baseline') and 'planned' in areas else None)
+        figure = plot_piope(args.results / f'fig9_{name}.png', regions, args.step,
+                            preset.required_piope, f'actual PIOPE, {name}')
+        results[name] = {
+            'required_piope_mm': (np.asarray(preset.required_piope) * 1e3).tolist(),
+            'required_area_mm2': float(4 * preset.required_piope[0] * preset.required_piope[1]
+                                       * 1e6),
+            'areas_mm2': areas, 'planned_to_baseline_ratio': ratio,
+            'tested': {s: len(r) for s, r in regions.items()},
+            'grasped_offsets_mm': {s: [[i * args.step * 1e3, j * args.step * 1e3]
+                                       for (i, j), ok in r.items() if ok]
+                                   for s, r in regions.items()},
+            'figure': figure.name}
+        ratio_text = 'n/a' if ratio is None else f'{ratio:.2f}'
+        print(f'[experiment_b] {name}: areas ' + ', '.join(
+            f'{s} {a:.0f} mm^2' for s, a in areas.items()) + f', ratio {ratio_text}', flush=True)
+    grasper.finish()
+    wall = time.monotonic() - start
+    write_csv(args.results / 'piope_grid.csv', rows)
+    write_json(args.results / 'experiment_b.json',
+               {'objects': results, 'step_mm': args.step * 1e3, 'hold_s': args.hold,
+                'full_grid': args.full_grid, 'wall_time_s': wall})
+    print(f'[experiment_b] done in {wall:.0f} s')
+    print(f'[experiment_b] report: {args.results / "experiment_b.json"}')
+    return 0
+
+
+def main(argv=None):
+    """Console script."""
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+
+    def program(client):
+        try:
+            return run_grid(client, args)
+        except (NodeError, RuntimeError) as error:
+            print(f'[experiment_b] error: {error}', file=sys.stderr)
+            return 1
+
+    sys.exit(run(program, 'experiment_b'))

@@ -1,0 +1,353 @@
+"""The one module of the demos that touches rclpy: a client of the running nodes.
+
+``NodeClient`` talks to hand_sim (scene, stand-in arm, ground truth, snapshots),
+planner (/plan_grasp), grasp_controller (/execute_grasp, /grasp_controller/open)
+and contact_evaluator (/hand/contacts) through their public interfaces only. It
+runs on sim time; every wait is bounded in wall time and raises NodeError with
+the reason when it runs out.
+"""
+
+import argparse
+import pathlib
+import sys
+import threading
+import time
+
+from geometry_msgs.msg import PoseStamped
+from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
+from icub_grasp_interfaces.msg import ContactState, ObjectPoses
+from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
+import rclpy
+from rcl_interfaces.srv import GetParameters
+from rclpy.action import ActionClient
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from icub_grasp_demos.poses import Pose
+
+_POLL_S = 0.005                 # wall s between checks of a wait
+SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
+NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
+# The palm's true pose, when the simulator publishes it among the object poses.
+PALM_POSE_ID = 'hand_base'
+
+
+class NodeError(RuntimeError):
+    """A node did not answer in time or refused a request; the message says which."""
+
+
+def _pose_from_msg(msg) -> Pose:
+    p, q = msg.position, msg.orientation
+    return Pose.of([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
+
+
+class NodeClient:
+    """Services, actions and topics of the node graph, on sim time, from a background spin."""
+
+    def __init__(self, name: str):
+        self.node = Node(name, parameter_overrides=[Parameter('use_sim_time', value=True)])
+        self._lock = threading.Lock()
+        self._object_poses: dict[str, Pose] = {}
+        self._object_stamp = -1.0
+        self._recording: list | None = None
+        self._contacts: ContactState | None = None
+        self._joints: dict[str, float] = {}
+        self.palm_command: Pose | None = None
+        self.waiting_for = 'the node graph'
+        node = self.node
+        node.create_subscription(ObjectPoses, '/sim/object_poses', self._on_object_poses,
+                                 qos_profile_sensor_data)
+        node.create_subscription(ContactState, '/hand/contacts', self._on_contacts,
+                                 qos_profile_sensor_data)
+        node.create_subscription(JointState, '/joint_states', self._on_joints,
+                                 qos_profile_sensor_data)
+        self._base_publisher = node.create_publisher(PoseStamped, '/hand/base_pose_command', 10)
+        self._set_scene = node.create_client(SetScene, '/sim/set_scene')
+        self._snapshot = node.create_client(SaveSnapshot, '/sim/save_snapshot')
+        self._open = node.create_client(Trigger, '/grasp_controller/open')
+        self._plan = ActionClient(node, PlanGrasp, '/plan_grasp')
+        self._execute = ActionClient(node, ExecuteGrasp, '/execute_grasp')
+        self._executor = SingleThreadedExecutor()
+        self._executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except ExternalShutdownException:
+            pass                # SIGINT/SIGTERM: every wait raises it in the main thread
+
+    def close(self) -> None:
+        """Stop spinning and destroy the node."""
+        self._executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()
+
+    # Streams ---------------------------------------------------------------------------
+
+    def _on_object_poses(self, msg: ObjectPoses) -> None:
+        poses = {}
+        for object_id, pose in zip(msg.object_ids, msg.poses):
+            try:
+                poses[object_id] = _pose_from_msg(pose)
+            except ValueError:
+                continue
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        with self._lock:
+            self._object_poses, self._object_stamp = poses, stamp
+            if self._recording is not None:
+                self._recording.append((stamp, poses.get(PALM_POSE_ID, self.palm_command),
+                                        poses))
+
+    def _on_contacts(self, msg: ContactState) -> None:
+        with self._lock:
+            self._contacts = msg
+
+    def _on_joints(self, msg: JointState) -> None:
+        with self._lock:
+            self._joints = dict(zip(msg.name, msg.position))
+
+    def now(self) -> float:
+        """Sim time s (0 until the first /clock)."""
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def _wait(self, condition, wall_timeout: float, what: str) -> None:
+        deadline = time.monotonic() + wall_timeout
+        while not condition():
+            if not self.node.context.ok():
+                raise ExternalShutdownException()
+            if time.monotonic() > deadline:
+                raise NodeError(f'timed out after {wall_timeout:.0f} s waiting for {what}')
+            time.sleep(_POLL_S)
+
+    def sleep(self, duration: float, wall_timeout: float = 60.0) -> None:
+        """Wait duration s of sim time."""
+        end = self.now() + duration
+        self._wait(lambda: self.now() >= end, wall_timeout,
+                   f'{duration:.2f} s of sim time (is /clock running?)')
+
+    def object_poses(self, wall_timeout: float = 10.0) -> dict[str, Pose]:
+        """Ground-truth world poses of every object, from a message newer than this call."""
+        since = self.now()
+        self._wait(lambda: self._object_stamp >= since, wall_timeout, '/sim/object_poses')
+        with self._lock:
+            return dict(self._object_poses)
+
+    def fingers_in_contact(self) -> tuple[str, ...]:
+        """Fingers the contact evaluator reports in contact now (none if its data is stale)."""
+        with self._lock:
+            msg = self._contacts
+        if msg is None or msg.stale:
+            return ()
+        return tuple(f.finger for f in msg.fingers if f.in_contact)
+
+    def joint_positions(self) -> dict[str, float]:
+        """The latest hand joint angles rad by joint name."""
+        with self._lock:
+            return dict(self._joints)
+
+    def start_recording(self) -> None:
+        """Keep every (stamp s, palm pose, object poses) from now on."""
+        with self._lock:
+            self._recording = []
+
+    def stop_recording(self) -> list:
+        """The samples kept since start_recording."""
+        with self._lock:
+            samples, self._recording = self._recording or [], None
+        return samples
+
+    # Readiness -------------------------------------------------------------------------
+
+    def wait_ready(self, wall_timeout: float) -> None:
+        """Wait until every service, action server and stream of the graph is up.
+
+        waiting_for names what is missing while it waits ('' once ready).
+        """
+        try:
+            self._wait_ready(wall_timeout)
+        except NodeError as error:
+            self.waiting_for = str(error)
+            raise
+        self.waiting_for = ''
+
+    def _wait_ready(self, wall_timeout: float) -> None:
+        deadline = time.monotonic() + wall_timeout
+        for client, name in ((self._set_scene, '/sim/set_scene'),
+                             (self._snapshot, '/sim/save_snapshot'),
+                             (self._open, '/grasp_controller/open')):
+            self.waiting_for = f'service {name}'
+            if not client.wait_for_service(timeout_sec=max(0.1, deadline - time.monotonic())):
+                raise NodeError(f'service {name} is not available')
+        for client, name in ((self._plan, '/plan_grasp'), (self._execute, '/execute_grasp')):
+            self.waiting_for = f'action server {name}'
+            if not client.wait_for_server(timeout_sec=max(0.1, deadline - time.monotonic())):
+                raise NodeError(f'action server {name} is not available')
+        self.waiting_for = '/clock and /sim/object_poses'
+        remaining = max(0.1, deadline - time.monotonic())
+        self._wait(lambda: self.now() > 0.0 and self._object_stamp >= 0.0, remaining,
+                   '/clock and /sim/object_poses')
+        self.waiting_for = '/hand/contacts and /joint_states'
+        self._wait(lambda: self._contacts is not None and bool(self._joints),
+                   max(0.1, deadline - time.monotonic()), '/hand/contacts and /joint_states')
+
+    def missing_nodes(self) -> list[str]:
+        """Nodes of the graph that have not appeared yet."""
+        present = set(self.node.get_node_names())
+        return [name for name in NODE_NAMES if name not in present]
+
+    # Services --------------------------------------------------------------------------
+
+    def _call(self, client, request, wall_timeout: float, name: str):
+        if not client.wait_for_service(timeout_sec=wall_timeout):
+            raise NodeError(f'service {name} is not available')
+        future = client.call_async(request)
+        self._wait(future.done, wall_timeout, f'the answer of {name}')
+        response = future.result()
+        if hasattr(response, 'success') and not response.success:
+            raise NodeError(f'{name} failed: {response.message}')
+        return response
+
+    def set_scene(self, objects, wall_timeout: float = 30.0) -> None:
+        """Replace the scene's objects (SceneObject messages); the hand restarts open."""
+        self._call(self._set_scene, SetScene.Request(objects=list(objects)), wall_timeout,
+                   '/sim/set_scene')
+        self.palm_command = None
+        # Messages from before the change may still be on their way, stamped later than
+        # this client's clock: once the clock has passed the change, every message
+        # stamped from then on shows the new scene.
+        self.sleep(SCENE_CHANGE_S)
+
+    def open_hand(self, wall_timeout: float = 30.0) -> str:
+        """The controller's open signal; returns its message."""
+        return self._call(self._open, Trigger.Request(), wall_timeout,
+                          '/grasp_controller/open').message
+
+    def parameters(self, node_name: str, names, wall_timeout: float = 10.0) -> dict:
+        """Current values of parameters of another node, by name."""
+        client = self.node.create_client(GetParameters, f'/{node_name}/get_parameters')
+        try:
+            response = self._call(client, GetParameters.Request(names=list(names)),
+                                  wall_timeout, f'/{node_name}/get_parameters')
+        finally:
+            self.node.destroy_client(client)
+        return {name: parameter_value_to_python(value)
+                for name, value in zip(names, response.values)}
+
+    def save_snapshot(self, path: str, width: int = 640, height: int = 480,
+                      camera: str = '', wall_timeout: float = 30.0) -> None:
+        """Render the scene to a PNG."""
+        self._call(self._snapshot, SaveSnapshot.Request(path=str(path), camera=camera,
+                                                        width=width, height=height),
+                   wall_timeout, '/sim/save_snapshot')
+
+    # Stand-in arm ----------------------------------------------------------------------
+
+    def command_palm(self, pose: Pose) -> None:
+        """Send the stand-in arm a palm (hand_base) pose in the world frame."""
+        msg = PoseStamped()
+        msg.header.frame_id = 'world'
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) = (
+            float(v) for v in pose.position)
+        (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
+         msg.pose.orientation.w) = (float(v) for v in pose.quaternion)
+        self._base_publisher.publish(msg)
+        self.palm_command = pose
+
+    def wait_for_subscribers(self, wall_timeout: float = 10.0) -> None:
+        """Wait until the simulator listens to the arm's pose commands."""
+        self._wait(lambda: self._base_publisher.get_subscription_count() > 0, wall_timeout,
+                   'a subscriber of /hand/base_pose_command')
+
+    # Actions ---------------------------------------------------------------------------
+
+    def _run_goal(self, client, goal, wall_timeout: float, name: str):
+        if not client.wait_for_server(timeout_sec=min(wall_timeout, 10.0)):
+            raise NodeError(f'action server {name} is not available')
+        sent = client.send_goal_async(goal)
+        self._wait(sent.done, 10.0, f'{name} to accept the goal')
+        handle = sent.result()
+        if not handle.accepted:
+            raise NodeError(f'{name} rejected the goal (see its log)')
+        result = handle.get_result_async()
+        try:
+            self._wait(result.done, wall_timeout, f'the result of {name}')
+        except NodeError:
+            handle.cancel_goal_async()
+            raise
+        return result.result().result
+
+    def plan(self, goal: PlanGrasp.Goal, wall_timeout: float = 600.0) -> PlanGrasp.Result:
+        """Run a PlanGrasp goal to its end."""
+        return self._run_goal(self._plan, goal, wall_timeout, '/plan_grasp')
+
+    def execute(self, goal: ExecuteGrasp.Goal, wall_timeout: float = 60.0) -> ExecuteGrasp.Result:
+        """Run an ExecuteGrasp goal until it holds (success) or fails."""
+        return self._run_goal(self._execute, goal, wall_timeout, '/execute_grasp')
+
+
+def _process_alive(pid: int) -> bool:
+    """True while process pid runs (a zombie counts as dead)."""
+    try:
+        stat = pathlib.Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return False
+    return stat.rsplit(')', 1)[-1].split()[0] != 'Z'
+
+
+def run(program, name: str, argv=None) -> int:
+    """Run program(client) -> exit status with rclpy set up and torn down; 130 on SIGINT."""
+    rclpy.init(args=argv)
+    client = NodeClient(name)
+    try:
+        return int(program(client))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    finally:
+        client.close()
+        rclpy.try_shutdown()
+
+
+def wait_for_nodes_main(argv=None) -> int:
+    """Console script: wait until the node graph is ready; 1 on time-out or a dead node."""
+    parser = argparse.ArgumentParser(description=wait_for_nodes_main.__doc__)
+    parser.add_argument('--timeout', type=float, default=60.0, help='wall s')
+    parser.add_argument('--pids', type=int, nargs='*', default=[],
+                        help='node process ids: fail at once if one of them dies')
+    args = parser.parse_args(argv)
+
+    def program(client: NodeClient) -> int:
+        deadline = time.monotonic() + args.timeout
+
+        def wait_ready():
+            try:
+                client.wait_ready(args.timeout)
+            except NodeError:
+                pass            # waiting_for says what is missing
+
+        ready = threading.Thread(target=wait_ready, daemon=True)
+        ready.start()
+        while ready.is_alive():
+            if not client.node.context.ok():
+                return 130
+            dead = [pid for pid in args.pids if not _process_alive(pid)]
+            if dead or time.monotonic() > deadline:
+                print(f'node processes {dead} died' if dead else
+                      f'not ready after {args.timeout:.0f} s', end='; ')
+                print(f'nodes not in the graph: {client.missing_nodes() or "none"}; '
+                      f'waiting for: {client.waiting_for}')
+                return 1
+            time.sleep(0.1)
+        if client.waiting_for:
+            print(f'not ready: {client.waiting_for}')
+            return 1
+        print('ready: ' + ', '.join(NODE_NAMES))
+        return 0
+
+    return run(program, 'demo_wait_for_nodes', sys.argv[:1])

@@ -1,0 +1,169 @@
+"""The experiments' protocol: Experiment A offsets, Experiment B grid, success criteria.
+
+Offsets are along the palm frame's axes (the axes of the required PIOPE), in m,
+from the object's estimated position (paper sec. VI, Table II and Fig. 9).
+"""
+
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+# Experiment A offset levels: key, Table II label, PIOPE fractions (x, y), sign patterns.
+# The paper's four trials per level are its +- signs and repeats.
+_SINGLE_AXIS_SIGNS = ((1, 1), (-1, -1))
+_BOTH_AXES_SIGNS = ((1, 1), (-1, -1), (1, -1), (-1, 1))
+OFFSET_LEVELS = {
+    '0XY': ('0 % XY', (0.0, 0.0), ((1, 1),)),
+    '50X': ('50 % X', (0.5, 0.0), _SINGLE_AXIS_SIGNS),
+    '50Y': ('50 % Y', (0.0, 0.5), _SINGLE_AXIS_SIGNS),
+    '50XY': ('50 % XY', (0.5, 0.5), _BOTH_AXES_SIGNS),
+    '100X': ('100 % X', (1.0, 0.0), _SINGLE_AXIS_SIGNS),
+    '100Y': ('100 % Y', (0.0, 1.0), _SINGLE_AXIS_SIGNS),
+    '110X': ('110 % X', (1.1, 0.0), _SINGLE_AXIS_SIGNS),
+    '110Y': ('110 % Y', (0.0, 1.1), _SINGLE_AXIS_SIGNS),
+}
+
+# The paper's three success criteria (sec. VI-A), in the order they are judged.
+LIFTED_AND_HELD = 'lifted_and_held'
+DISPLACEMENT = 'displacement'
+THREE_CONTACTS = 'three_contacts'
+CRITERIA = (LIFTED_AND_HELD, DISPLACEMENT, THREE_CONTACTS)
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One Experiment A trial: its offset level, repeat index and offset (3,) m (palm axes)."""
+
+    level: str
+    label: str
+    index: int
+    offset: np.ndarray
+
+
+def experiment_a_trials(required_piope, levels=tuple(OFFSET_LEVELS),
+                        trials_per_level: int = 4) -> list[Trial]:
+    """The trials of Experiment A for required PIOPE half-widths (3,) m."""
+    piope = np.asarray(required_piope, dtype=float)
+    if piope.shape != (3,) or not np.all(np.isfinite(piope)) or np.any(piope < 0.0):
+        raise ValueError(f'required_piope must be 3 non-negative half-widths, got {piope}')
+    if trials_per_level < 1:
+        raise ValueError(f'trials_per_level must be at least 1, got {trials_per_level}')
+    trials = []
+    for level in levels:
+        if level not in OFFSET_LEVELS:
+            raise ValueError(f'unknown offset level {level!r}; known: {", ".join(OFFSET_LEVELS)}')
+        label, (fx, fy), signs = OFFSET_LEVELS[level]
+        for index in range(trials_per_level):
+            sx, sy = signs[index % len(signs)]
+            offset = np.array([sx * fx * piope[0], sy * fy * piope[1], 0.0])
+            trials.append(Trial(level, label, index, offset))
+    return trials
+
+
+@dataclass(frozen=True)
+class HoldRecord:
+    """What was observed while lifting and holding an object.
+
+    hold_duration: sim time s the hold lasted; min_rise: the object's smallest
+    height above its resting height over the hold, m; max_displacement: the
+    largest displacement of the object relative to the palm, m;
+    fingers_in_contact: fingers the contact evaluator saw in contact at the end.
+    """
+
+    hold_duration: float
+    min_rise: float
+    max_displacement: float
+    fingers_in_contact: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Judgement:
+    """The verdict on one grasp: success and the criteria that failed."""
+
+    success: bool
+    failed: tuple[str, ...]
+
+
+def judge_grasp(record: HoldRecord, object_size: float, required_hold: float,
+                required_rise: float, fingers=('thumb', 'index', 'middle'),
+                displacement_fraction: float = 0.1) -> Judgement:
+    """Judge a grasp by the paper's three criteria (object_size m, required_hold s)."""
+    failed = []
+    if record.hold_duration < required_hold or not record.min_rise >= required_rise:
+        failed.append(LIFTED_AND_HELD)
+    if not record.max_displacement < displacement_fraction * object_size:
+        failed.append(DISPLACEMENT)
+    if not set(fingers) <= set(record.fingers_in_contact):
+        failed.append(THREE_CONTACTS)
+    return Judgement(not failed, tuple(failed))
+
+
+def max_relative_displacement(palm_poses, object_poses) -> float:
+    """Largest displacement m of an object relative to the palm against the first sample.
+
+    palm_poses, object_poses: sequences of poses.Pose taken at the same instants.
+    """
+    if len(palm_poses) != len(object_poses):
+        raise ValueError(f'{len(palm_poses)} palm poses but {len(object_poses)} object poses')
+    if not palm_poses:
+        return float('nan')
+    relative = np.array([palm.inverse().transform_points(obj.position)
+                         for palm, obj in zip(palm_poses, object_poses)])
+    return float(np.max(np.linalg.norm(relative - relative[0], axis=1)))
+
+
+def mean_point_distance(points_a, points_b) -> float:
+    """Mean distance m between corresponding points (N, 3) m; NaN if any point is NaN."""
+    a = np.asarray(points_a, dtype=float).reshape(-1, 3)
+    b = np.asarray(points_b, dtype=float).reshape(-1, 3)
+    if a.shape != b.shape:
+        raise ValueError(f'point sets differ in shape: {a.shape} and {b.shape}')
+    return float(np.mean(np.linalg.norm(a - b, axis=1)))
+
+
+def grid_offsets(extent, step: float) -> np.ndarray:
+    """Every XY offset (N, 2) m of a grid with spacing step m within +-extent (2,) m."""
+    extent = np.asarray(extent, dtype=float)
+    if not step > 0.0:
+        raise ValueError(f'step must be positive, got {step}')
+    counts = np.floor(extent / step + 1e-9).astype(int)
+    xs = np.arange(-counts[0], counts[0] + 1) * step
+    ys = np.arange(-counts[1], counts[1] + 1) * step
+    return np.array([(x, y) for x in xs for y in ys])
+
+
+def grasp_region(is_grasped: Callable[[np.ndarray], bool], step: float, extent,
+                 full_grid: bool = False) -> dict[tuple[int, int], bool]:
+    """The actual PIOPE on a grid: {(i, j): grasped} with the offset (i, j) * step m.
+
+    Unless full_grid, a flood fill from the zero offset (4-neighbours) tests only
+    the connected region of successes and its border, within +-extent (2,) m.
+    """
+    extent = np.asarray(extent, dtype=float)
+    if not step > 0.0:
+        raise ValueError(f'step must be positive, got {step}')
+    limit = np.floor(extent / step + 1e-9).astype(int)
+    results: dict[tuple[int, int], bool] = {}
+    if full_grid:
+        for x, y in grid_offsets(extent, step):
+            key = (int(round(x / step)), int(round(y / step)))
+            results[key] = bool(is_grasped(np.array([x, y])))
+        return results
+    queue = deque([(0, 0)])
+    while queue:
+        key = queue.popleft()
+        if key in results or abs(key[0]) > limit[0] or abs(key[1]) > limit[1]:
+            continue
+        results[key] = bool(is_grasped(np.array(key, dtype=float) * step))
+        if results[key]:
+            i, j = key
+            queue.extend([(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)])
+    return results
+
+
+def region_area(results: dict[tuple[int, int], bool], step: float) -> float:
+    """Area m^2 of the grasped cells of a grid region (each cell step x step)."""
+    return sum(results.values()) * step * step
+

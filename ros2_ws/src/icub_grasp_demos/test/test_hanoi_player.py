@@ -1,0 +1,152 @@
+"""The Hanoi player's procedure against a stand-in for the node graph (no ROS graph)."""
+
+import json
+
+from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
+from icub_grasp_planner.objects import preset
+import numpy as np
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+from icub_grasp_demos.grasping import nominal_object_in_palm
+from icub_grasp_demos.hanoi_player import parse_args, play
+from icub_grasp_demos.poses import object_in_palm, Pose
+
+FINGERS = ('thumb', 'index', 'middle')
+
+
+class FakeGraph:
+    """Blocks that stay where they are put, ride in a closed hand and fall when it opens."""
+
+    def __init__(self, grasp_reach=0.02, drop_on_carry=False):
+        self.grasped_at = None
+        self.palm_command = None
+        self.poses: dict[str, Pose] = {}
+        self.sizes: dict[str, tuple] = {}
+        self.held: tuple[str, Pose] | None = None
+        self.time = 0.0
+        self.recording = None
+        self.grasp_reach = grasp_reach
+        self.drop_on_carry = drop_on_carry
+        self.snapshots = []
+
+    # The parts of NodeClient the demos use.
+    def wait_ready(self, timeout):
+        pass
+
+    def wait_for_subscribers(self):
+        pass
+
+    def parameters(self, node, names):
+        values = {'base_linear_speed': 0.2, 'position_error_m': [0.0, 0.0, 0.0],
+                  'initial_base_position': [0.0, 0.0, 0.15], 'base_angular_speed': 1.0,
+                  'initial_base_orientation': [1.0, 0.0, 0.0, 0.0]}
+        return {name: values[name] for name in names}
+
+    def set_scene(self, objects):
+        self.poses = {o.id: Pose.of([o.pose.position.x, o.pose.position.y, o.pose.position.z])
+                      for o in objects}
+        self.sizes = {o.id: (o.size.x, o.size.z) for o in objects}
+        self.held, self.palm_command = None, None
+
+    def sleep(self, duration, wall_timeout=60.0):
+        for _ in range(max(1, round(duration / 0.02))):     # a sample per control period
+            self.time += 0.02
+            if self.recording is not None:
+                self.recording.append((self.time, self.palm_command, dict(self.poses)))
+
+    def object_poses(self, wall_timeout=10.0):
+        return dict(self.poses)
+
+    def command_palm(self, pose):
+        self.palm_command = pose
+        if self.held and self.drop_on_carry and \
+                np.linalg.norm(pose.position[:2] - self.grasped_at) > 0.05:
+            self._release()             # where it was: the arm leaves without it
+        if self.held:
+            name, relation = self.held
+            self.poses[name] = pose.compose(relation)
+
+    def plan(self, goal, timeout):
+        result = PlanGrasp.Result(error_code=PlanGrasp.Result.SUCCESS, piope_coverage=1.0,
+                                  planning_time=1.5, finger_names=list(FINGERS))
+        result.trajectory.points = [JointTrajectoryPoint(positions=[0.0] * 8)]
+        result.required_piope = goal.required_piope
+        return result
+
+    def execute(self, goal, timeout):
+        def miss(name):     # distance m from where the fingers close on this block
+            reach = self.palm_command.compose(nominal_object_in_palm(preset(name)))
+            return np.linalg.norm(self.poses[name].position - reach.position)
+
+        name = min(self.poses, key=miss)
+        if miss(name) > self.grasp_reach:
+            return ExecuteGrasp.Result(success=False, message='nothing to grasp')
+        self.held = (name, object_in_palm(self.palm_command, self.poses[name]))
+        self.grasped_at = self.palm_command.position[:2]
+        return ExecuteGrasp.Result(success=True, message='HOLD reached')
+
+    def _release(self):
+        name, _ = self.held
+        self.held = None
+        pose = self.poses[name]
+        width, height = self.sizes[name]
+        support = 0.0
+        for other, other_pose in self.poses.items():
+            overlap = np.linalg.norm(other_pose.position[:2] - pose.position[:2]) < width / 2
+            top = other_pose.position[2] + self.sizes[other][1] / 2
+            if other != name and overlap and top <= pose.position[2]:
+                support = max(support, top)
+        self.poses[name] = Pose.of([*pose.position[:2], support + height / 2])
+
+    def open_hand(self):
+        if self.held:
+            self._release()
+        return 'opened'
+
+    def fingers_in_contact(self):
+        return FINGERS if self.held else ()
+
+    def joint_positions(self):
+        return {}
+
+    def start_recording(self):
+        self.recording = []
+
+    def stop_recording(self):
+        samples, self.recording = self.recording, None
+        return samples
+
+    def save_snapshot(self, path, width=640, height=480, camera=''):
+        self.snapshots.append(path)
+
+
+def test_a_game_of_four_blocks_moves_the_tower(tmp_path, capsys):
+    graph = FakeGraph()
+    assert play(graph, parse_args(['--results', str(tmp_path)])) == 0
+    data = json.loads((tmp_path / 'hanoi.json').read_text())
+    assert data['success'] and data['placed'] == 15
+    assert [m['from_cache'] for m in data['moves'][:4]] == [False, False, True, False]
+    assert all(m['placement_error_mm'] < 4.0 for m in data['moves'])
+    np.testing.assert_allclose([graph.poses[f'hanoi_{i}'].position[1] for i in (1, 2, 3, 4)],
+                               0.13, atol=0.004)
+    heights = [graph.poses[f'hanoi_{i}'].position[2] for i in (4, 3, 2, 1)]
+    np.testing.assert_allclose(heights, [0.015, 0.045, 0.075, 0.105], atol=1e-9)
+    assert len(graph.snapshots) == 3
+    output = capsys.readouterr().out
+    assert output.count('[hanoi] game 1 move') == 15
+    assert (tmp_path / 'report.md').read_text().startswith('# Towers of Hanoi: 15/15')
+
+
+def test_a_dropped_block_stops_the_game(tmp_path):
+    graph = FakeGraph(drop_on_carry=True)
+    assert play(graph, parse_args(['--results', str(tmp_path), '--blocks', '2'])) == 2
+    data = json.loads((tmp_path / 'hanoi.json').read_text())
+    assert not data['success'] and len(data['moves']) == 1
+    assert data['moves'][0]['problem'].startswith('dropped while carried')
+
+
+def test_a_missed_grasp_stops_the_game(tmp_path):
+    graph = FakeGraph(grasp_reach=0.0)
+    assert play(graph, parse_args(['--results', str(tmp_path), '--games', '2'])) == 2
+    moves = json.loads((tmp_path / 'hanoi.json').read_text())['moves']
+    assert len(moves) == 1 and moves[0]['grasp'].startswith('failed')

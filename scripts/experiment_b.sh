@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Experiment B (paper Fig. 9) through the node graph, without launch:
+# starts hand_sim, contact_evaluator, grasp_controller and planner in the background
+# on a ROS domain of its own, runs the 'experiment_b' client, stops the nodes however it ends
+# and exits with the client's status.
+#   scripts/experiment_b.sh [experiment_b options, e.g. --help]
+# Results and node logs: results/experiment_b/<date-time>/ (or $RESULTS_DIR).
+# shellcheck source=scripts/lib_nodes.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib_nodes.sh"
+nodes_begin experiment_b nodes_experiments.yaml
+nodes_run_client experiment_b "$@"

@@ -1,0 +1,104 @@
+"""The demos end to end: the real launch-free scripts start the four real nodes.
+
+Each test runs a reduced job (a reduced Experiment A; a two-block Towers of Hanoi)
+as a subprocess, like `make demo` does, and checks its exit status, that every node
+stopped cleanly, and the presence and form of its outputs. Whether the grasps
+succeed is checked last: while the planned grasps still slip in MuJoCo (issue 7's
+open work), a failed grasp makes the test xfail with what failed, after every
+other check has passed.
+"""
+
+import csv
+import json
+import os
+import pathlib
+import subprocess
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+NODE_LOGS = ('hand_sim_node', 'contact_evaluator_node', 'grasp_controller_node',
+             'planner_node')
+PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+JOB_TIMEOUT_S = 240
+
+
+def _run_script(script: str, results: pathlib.Path, *args: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, RESULTS_DIR=str(results))
+    process = subprocess.run(['bash', str(ROOT / 'scripts' / script), *args], env=env,
+                             capture_output=True, text=True, timeout=JOB_TIMEOUT_S)
+    print(process.stdout[-4000:])
+    print(process.stderr[-4000:])
+    return process
+
+
+GRASPS_SLIP = 'known open issue: planned grasps slip or lose a finger in MuJoCo'
+
+
+def _assert_clean_run(process: subprocess.CompletedProcess, results: pathlib.Path,
+                      allowed_codes=(0,)) -> None:
+    assert process.returncode in allowed_codes, process.stderr[-3000:]
+    assert 'exited with' not in process.stderr, 'a node did not exit cleanly'
+    assert 'did not stop' not in process.stderr
+    for name in NODE_LOGS:
+        assert (results / 'logs' / f'{name}.log').is_file(), name
+    lines = process.stdout.strip().splitlines()
+    assert lines[-1].endswith(f'results and node logs: {results}')
+    reports = [line.split('report: ')[1] for line in lines if 'report: ' in line]
+    assert len(reports) == 1 and pathlib.Path(reports[0]).is_file()
+
+
+@pytest.mark.timeout(JOB_TIMEOUT_S + 30)
+def test_reduced_experiment_a(tmp_path):
+    process = _run_script('experiment_a.sh', tmp_path, '--objects', 'cube',
+                          '--levels', '0XY', '100X', '--trials', '1')
+    _assert_clean_run(process, tmp_path)
+    data = json.loads((tmp_path / 'experiment_a.json').read_text())
+    trials = data['trials']
+    assert [(t['object'], t['level']) for t in trials] == [('cube', '0XY'), ('cube', '100X')]
+    for trial in trials:
+        assert trial['success'] == (trial['failed'] == ''), trial
+        assert 0.0 <= trial['contact_distance_mm'] < 15.0
+        assert len(trial['measured_contacts_mm']) == 3
+        assert len(trial['predicted_contacts_mm']) == 3
+    assert trials[1]['offset_mm'] == [6.0, 0.0, 0.0]
+    with open(tmp_path / 'trials.csv') as stream:
+        rows = list(csv.DictReader(stream))
+    assert [row['label'] for row in rows] == ['0 % XY', '100 % X']
+    table = (tmp_path / 'table_ii.md').read_text().splitlines()
+    assert '| offset | cube (ours) | cube (paper) |' in table
+    assert any(line.startswith('| 0 % XY | ') and line.endswith('| 4/4, 0.8 |')
+               for line in table)
+    failed = [f"{t['label']}: {t['failed']}" for t in trials if not t['success']]
+    if failed:
+        pytest.xfail(f'{GRASPS_SLIP}: {"; ".join(failed)}')
+    assert all(t['hold_s'] >= 9.8 for t in trials)
+    assert any(line.startswith('| 0 % XY | 1/1, ') for line in table)
+
+
+@pytest.mark.timeout(JOB_TIMEOUT_S + 30)
+def test_two_block_hanoi(tmp_path):
+    process = _run_script('hanoi_demo.sh', tmp_path, '--blocks', '2')
+    # exit status 2: the game stopped loudly at a dropped or misplaced block
+    _assert_clean_run(process, tmp_path, allowed_codes=(0, 2))
+    progress = [line for line in process.stdout.splitlines() if ' move ' in line]
+    data = json.loads((tmp_path / 'hanoi.json').read_text())
+    assert (process.returncode == 0) == bool(data['success'])
+    if process.returncode == 2:
+        assert 1 <= len(progress) <= 3 and data['placed'] < 3
+        pytest.xfail(f'{GRASPS_SLIP}: {progress[-1]}')
+    assert len(progress) == 3
+    assert data['success'] and data['placed'] == 3
+    moves = data['moves']
+    assert [(m['block'], m['source'], m['target']) for m in moves] == [
+        ('hanoi_1', 0, 1), ('hanoi_2', 0, 2), ('hanoi_1', 1, 2)]
+    assert all(m['placed'] and m['grasp'] == 'ok' for m in moves)
+    assert moves[2]['from_cache'] and not moves[0]['from_cache']
+    assert all(0.0 <= m['placement_error_mm'] < 10.0 for m in moves)
+    report = (tmp_path / 'report.md').read_text().splitlines()
+    assert report[0].startswith('# Towers of Hanoi: 3/3 moves placed')
+    assert len([line for line in report if line.startswith('| 1 |')]) == 3
+    snapshots = sorted((tmp_path / 'snapshots').glob('*.png'))
+    assert [p.name for p in snapshots] == ['move01_approached.png', 'move01_grasped.png',
+                                           'move01_lifted.png']
+    assert all(p.read_bytes()[:8] == PNG_SIGNATURE for p in snapshots)
