@@ -30,7 +30,7 @@ import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -245,8 +245,16 @@ def main(args=None):
         print(f'contact_evaluator_node: bad parameter: {error}', file=sys.stderr)
         rclpy.try_shutdown()
         sys.exit(2)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():
+            try:
+                executor.spin_once()
+            except RuntimeError as error:
+                # rclpy now and then fails to convert a taken sample ("Unable to convert
+                # call argument"), seen under load: one bad message must not end the node
+                node.get_logger().error(f'callback failed: {error}', throttle_duration_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

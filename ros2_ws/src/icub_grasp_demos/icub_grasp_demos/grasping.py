@@ -21,7 +21,7 @@ import numpy as np
 
 from icub_grasp_demos.contacts import fingertip_contacts
 from icub_grasp_demos.node_client import NodeClient
-from icub_grasp_demos.poses import palm_pose_for_object, Pose
+from icub_grasp_demos.poses import Pose
 from icub_grasp_demos.protocol import (CRITERIA, HoldRecord, judge_grasp, Judgement,
                                        max_relative_displacement)
 
@@ -110,7 +110,7 @@ def nominal_object_in_palm(preset: ObjectPreset) -> Pose:
 
 def grasp_palm_pose(preset: ObjectPreset, estimated: Pose) -> Pose:
     """Palm pose (world) that puts the estimated object pose at the preset's nominal one."""
-    return palm_pose_for_object(estimated, nominal_object_in_palm(preset))
+    return Pose.of(*preset.palm_pose(estimated.position, estimated.quaternion))
 
 
 def offset_in_world(preset: ObjectPreset, estimated: Pose, offset_palm) -> np.ndarray:

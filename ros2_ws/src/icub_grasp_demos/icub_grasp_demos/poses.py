@@ -57,11 +57,6 @@ class Pose:
         return Pose.of(self.position + np.asarray(offset, dtype=float), self.quaternion)
 
 
-def palm_pose_for_object(object_in_world: Pose, object_in_palm: Pose) -> Pose:
-    """Palm pose in the world that puts an object (world pose) at object_in_palm."""
-    return object_in_world.compose(object_in_palm.inverse())
-
-
 def object_in_palm(palm_in_world: Pose, object_in_world: Pose) -> Pose:
     """The object's pose in the palm frame."""
     return palm_in_world.inverse().compose(object_in_world)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from icub_grasp_demos.poses import Pose, PALM_DOWN, palm_pose_for_object
+from icub_grasp_demos.poses import object_in_palm, Pose, PALM_DOWN
 from icub_grasp_demos.protocol import (experiment_a_trials, grasp_region, grid_offsets,
                                        HoldRecord, judge_grasp, max_relative_displacement,
                                        mean_point_distance, OFFSET_LEVELS, region_area)
@@ -76,12 +76,12 @@ def test_displacement_is_relative_to_the_palm():
         max_relative_displacement(palms[:2], riding[:1])
 
 
-def test_palm_pose_for_object_round_trip():
-    object_in_palm = Pose.of([0.03, -0.01, 0.04], PALM_DOWN)
-    object_in_world = Pose.of([0.1, 0.2, 0.015])
-    palm = palm_pose_for_object(object_in_world, object_in_palm)
-    np.testing.assert_allclose(np.abs(palm.quaternion), PALM_DOWN, atol=1e-12)
-    np.testing.assert_allclose(palm.compose(object_in_palm).position, object_in_world.position)
+def test_palm_pose_and_object_in_palm_round_trip():
+    palm = Pose.of([0.1, 0.2, 0.1], PALM_DOWN)
+    object_in_world = Pose.of([0.13, 0.19, 0.015])
+    seen = object_in_palm(palm, object_in_world)
+    np.testing.assert_allclose(seen.position, [0.03, 0.01, 0.085], atol=1e-12)
+    np.testing.assert_allclose(palm.compose(seen).position, object_in_world.position)
     np.testing.assert_allclose(palm.rotation.apply([1, 2, 3]), [1, -2, -3], atol=1e-12)
 
 

@@ -47,3 +47,15 @@ def test_non_convex_mesh_is_planned_as_its_hull():
 def test_degenerate_points_are_rejected():
     with pytest.raises(ValueError, match='object points must be'):
         from_points(np.zeros((3, 3)))
+
+
+def test_palm_pose_puts_the_object_at_its_nominal_pose():
+    from scipy.spatial.transform import Rotation
+    cube = preset('cube')
+    object_position, object_orientation = [0.1, -0.2, 0.015], (0.0, 0.0, 0.3826834, 0.9238795)
+    position, orientation = cube.palm_pose(object_position, object_orientation)
+    palm = Rotation.from_quat(orientation)
+    np.testing.assert_allclose(palm.inv().apply(np.subtract(object_position, position)),
+                               cube.position, atol=1e-12)
+    in_palm = palm.inv() * Rotation.from_quat(object_orientation)
+    np.testing.assert_allclose(abs(np.dot(in_palm.as_quat(), cube.orientation)), 1.0, atol=1e-6)
