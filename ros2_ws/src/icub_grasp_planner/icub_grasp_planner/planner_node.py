@@ -218,6 +218,11 @@ def main(args=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a worker thread raced the signal's shutdown of the context (RCLError): the
+        # node is ending anyway, and a signal must end it with exit code 0
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
