@@ -7,8 +7,8 @@ cause and handed to on_transition.
 
 Phases (Phase): IDLE (nothing to do; open or never used), TOUCH (PLANNED: follow
 the trajectory, each finger freezing on its own contact; BASELINE: close_hand),
-GRASP (force PID on the distal motors, eq. 22), HOLD (force kept; baseline: just
-positions), OPEN (remove forces, then return to the open posture) and STOPPED
+GRASP (force PID on the distal motors, eq. 22), HOLD (the settled set-points are
+kept), OPEN (remove forces, then return to the open posture) and STOPPED
 (fingers hold still after a failure or a cancel; only open leaves it).
 """
 
@@ -443,7 +443,9 @@ class GraspStateMachine:
         readings = self._contacts.fingers if self._contacts else {}
         if self._object_lost(t, readings):
             return
-        if self._strategy is Strategy.BASELINE:
+        if self._strategy is Strategy.BASELINE or self.phase is Phase.HOLD:
+            # HOLD keeps the settled set-points: regulating on in HOLD made the pads
+            # walk and roll the object out of the hand in MuJoCo
             return
         settled = True
         errors = []

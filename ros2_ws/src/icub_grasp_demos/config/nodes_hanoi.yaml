@@ -22,3 +22,4 @@ grasp_controller:
   ros__parameters:
     contacts_timeout: 0.5              # s (node clock): longest gap between /hand/contacts
     stale_wall_timeout: 2.0            # s (wall): longest gap of /hand/contacts or the clock
+    force_settle_time: 0.6             # s: a longer settled grasp holds through the 10 s test
