@@ -19,7 +19,6 @@ setup(
     maintainer_email='maintainers@icub-grasp.example.org',
     description='Fingertip contact detection from tactile and Hall-effect sensing (paper V-B).',
     license='BSD-3-Clause',
-    tests_require=['pytest'],
     entry_points={'console_scripts': [
         'contact_evaluator_node = icub_contact_evaluator.contact_evaluator_node:main',
         'calibrate_contacts = icub_contact_evaluator.contact_evaluator_node:calibrate_main',

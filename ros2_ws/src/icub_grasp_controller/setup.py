@@ -19,7 +19,6 @@ setup(
     maintainer_email='maintainers@icub-grasp.example.org',
     description='Grasp controller: touch, force grasp, hold, open; baseline close-hand.',
     license='BSD-3-Clause',
-    tests_require=['pytest'],
     entry_points={'console_scripts': [
         'grasp_controller_node = icub_grasp_controller.grasp_controller_node:main',
     ]},

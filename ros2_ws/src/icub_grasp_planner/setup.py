@@ -19,7 +19,6 @@ setup(
     maintainer_email='maintainers@icub-grasp.example.org',
     description='Touch-phase trajectory planner robust to object position uncertainty.',
     license='BSD-3-Clause',
-    tests_require=['pytest'],
     entry_points={'console_scripts': [
         'planner_node = icub_grasp_planner.planner_node:main',
         'plan_client = icub_grasp_planner.plan_client:main',

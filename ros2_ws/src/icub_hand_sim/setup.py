@@ -20,7 +20,6 @@ setup(
     maintainer_email='maintainers@icub-grasp.example.org',
     description='MuJoCo model of the right iCub hand and hand_sim_node.',
     license='BSD-3-Clause',
-    tests_require=['pytest'],
     entry_points={'console_scripts': [
         'hand_sim_node = icub_hand_sim.hand_sim_node:main',
     ]},

@@ -1,8 +1,8 @@
 """Rigid poses as (position (3,) m, quaternion (4,) x, y, z, w) and the palm placements.
 
-World: z up, table top at z = 0. In the standard grasp the palm faces down
-(PALM_DOWN: palm x = world x, palm y = world -y, palm z = world -z); a preset may
-turn the object about the palm's z axis, which turns the palm about world z.
+World: z up, table top at z = 0. The hand starts with the palm facing down
+(PALM_DOWN: palm x = world x, palm y = world -y, palm z = world -z); it grasps
+with the palm at the pose the object's preset gives (ObjectPreset.palm_pose).
 """
 
 from dataclasses import dataclass
@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-PALM_DOWN = np.array([1.0, 0.0, 0.0, 0.0])   # quaternion (x, y, z, w) of the standard grasp
+PALM_DOWN = np.array([1.0, 0.0, 0.0, 0.0])   # quaternion (x, y, z, w), palm facing down
 
 
 @dataclass(frozen=True)
