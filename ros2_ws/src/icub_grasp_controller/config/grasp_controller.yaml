@@ -29,7 +29,7 @@ grasp_controller:
       ki: 0.02                     # rad per unit per s
       kd: 0.0                      # rad s per unit
       output_min: -0.3             # rad
-      output_max: 1.0              # rad
+      output_max: 0.3              # rad (more distal flexion rolls the object out of the pads)
     baseline:                      # actionsRenderingEngine close_hand (hand_sequences.ini)
       contact_model: springy       # springy: g_sp (rad) > threshold; tactile: g_sa (8-bit)
       waypoint_timeout: 2.0        # s per waypoint (close_hand tmo)

@@ -71,7 +71,7 @@ _SCALARS = {
     'force_pid.ki': (0.02, 'force PID integral gain, rad per 8-bit unit per s (>= 0)'),
     'force_pid.kd': (0.0, 'force PID derivative gain, rad s per 8-bit unit (>= 0)'),
     'force_pid.output_min': (-0.3, 'lowest distal offset from its contact position, rad'),
-    'force_pid.output_max': (1.0, 'highest distal offset from its contact position, rad'),
+    'force_pid.output_max': (0.3, 'highest distal offset from its contact position, rad'),
     'baseline.waypoint_timeout': (2.0, 'close_hand time-out per waypoint, s'),
     'baseline.reached_tolerance': (0.05, 'close_hand waypoint reached within, rad'),
 }

@@ -453,7 +453,10 @@ class GraspStateMachine:
         for name, state in self._fingers.items():
             force = filtered[name]
             error = state.desired_force - force
-            settled &= abs(error) <= self.config.force_tolerance
+            # a finger that lost its contact is not settled, however small its g_d
+            reading = readings.get(name)
+            settled &= (abs(error) <= self.config.force_tolerance
+                        and reading is not None and reading.in_contact)
             errors.append(f'{name} {force:.1f}/{state.desired_force:.1f}')
             offset = state.pid.step(error, dt)
             k = self._distal[name]
