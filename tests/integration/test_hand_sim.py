@@ -91,7 +91,7 @@ def test_every_stream_at_its_rate_in_sim_time(hand_sim, ros_node):
     assert tuple(tactile.finger_names) == HAND.finger_names
     assert tactile.taxels_per_finger == 12 and len(tactile.values) == 36
     objects = collected['/sim/object_poses'][-1]
-    assert list(objects.object_ids) == ['cube'] and objects.header.frame_id == 'world'
+    assert list(objects.object_ids) == ['hand_base', 'cube'] and objects.header.frame_id == 'world'
     assert len(clock) >= 10
     clock_steps = np.diff([_seconds(m.clock) for m in clock])
     assert np.min(clock_steps) == pytest.approx(TIMESTEP, abs=1e-6)   # one per physics step
@@ -145,8 +145,8 @@ def test_set_scene_reset_and_bad_scenes(hand_sim, ros_node):
     response = call_service(ros_node, client, SetScene.Request(objects=[block]), timeout=10.0)
     assert response.success, response.message
     poses = wait_for_message(ros_node, ObjectPoses, '/sim/object_poses', timeout=10.0,
-                             predicate=lambda m: list(m.object_ids) == ['block'])
-    assert poses is not None and poses.poses[0].position.x == pytest.approx(0.1, abs=1e-3)
+                             predicate=lambda m: list(m.object_ids) == ['hand_base', 'block'])
+    assert poses is not None and poses.poses[1].position.x == pytest.approx(0.1, abs=1e-3)
     reset = call_service(ros_node, ros_node.create_client(Trigger, '/sim/reset'),
                          Trigger.Request(), timeout=10.0)
     assert reset.success

@@ -2,12 +2,13 @@
 grasp_controller:
   ros__parameters:
     publish_rate_hz: 50.0          # Hz of the node clock (sim time): /hand/position_commands
-    default_hardness: 1.0          # rad/s: k_h of eq. (22) when the goal gives 0
+    default_hardness: 2.0          # rad/s: k_h of eq. (22) when the goal gives 0
     default_touch_timeout: 5.0     # s: touch time-out when the goal gives 0
     contact_settle_time: 0.1       # s: window after a contact over which max g_sa is taken
     min_closing_speed: 0.1         # rad/s: floor of |omega_t| in eq. (22)
     desired_force_min: 2.0         # 8-bit: lower clamp of g_d (a Hall-only finger keeps its own small g_d)
-    desired_force_max: 150.0       # 8-bit: upper clamp of g_d
+    desired_force_max: 40.0        # 8-bit: upper clamp of g_d (an impact's peak at touch
+                                   # gives a g_d the pads cannot reach without rolling)
     force_window: 0.2              # s: the force feedback is max(g_sa) over this window
     force_tolerance: 10.0          # 8-bit: |g_d - g_sa| that counts as settled
     force_settle_time: 0.2         # s: every finger within tolerance this long -> HOLD
@@ -24,12 +25,12 @@ grasp_controller:
     open_service_timeout: 10.0     # s (wall): longest wait of ~/open
     # open_posture: [...]          # rad, 8 values in hand.motor_names order; unset: lower
                                    # limits, theta0 motors (thumb opposition) kept
-    force_pid:                     # error g_d - g_sa (8-bit) -> distal offset from contact
+    force_pid:                     # error g_d - g_sa (8-bit) -> offset along the closing direction
       kp: 0.0                      # rad per unit (the simulated g_sa is too noisy for it)
       ki: 0.02                     # rad per unit per s
       kd: 0.0                      # rad s per unit
       output_min: -0.3             # rad
-      output_max: 0.3              # rad (more distal flexion rolls the object out of the pads)
+      output_max: 0.3              # rad
     baseline:                      # actionsRenderingEngine close_hand (hand_sequences.ini)
       contact_model: springy       # springy: g_sp (rad) > threshold; tactile: g_sa (8-bit)
       waypoint_timeout: 2.0        # s per waypoint (close_hand tmo)

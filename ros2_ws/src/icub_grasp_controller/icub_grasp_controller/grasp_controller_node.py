@@ -47,12 +47,12 @@ _SENSING_PHASES = (Phase.TOUCH, Phase.GRASP, Phase.HOLD)
 _SCALARS = {
     # name: (default, description); every value must be finite and > 0 unless listed below
     'publish_rate_hz': (50.0, 'rate of /hand/position_commands, Hz of the node clock'),
-    'default_hardness': (1.0, 'k_h of eq. (22) when the goal gives 0, rad/s'),
+    'default_hardness': (2.0, 'k_h of eq. (22) when the goal gives 0, rad/s'),
     'default_touch_timeout': (5.0, 'touch time-out when the goal gives 0, s'),
     'contact_settle_time': (0.1, 'window after a contact over which max g_sa is taken, s'),
     'min_closing_speed': (0.1, 'floor of |omega_t| in eq. (22), rad/s'),
     'desired_force_min': (2.0, 'lower clamp of g_d, 8-bit tactile units (>= 0)'),
-    'desired_force_max': (150.0, 'upper clamp of g_d, 8-bit tactile units'),
+    'desired_force_max': (40.0, 'upper clamp of g_d, 8-bit tactile units'),
     'force_window': (0.2, 'window of the force feedback max(g_sa), s'),
     'force_tolerance': (10.0, '|g_d - g_sa| that counts as settled, 8-bit tactile units'),
     'force_settle_time': (0.2, 'time every force must stay within tolerance for HOLD, s'),
@@ -70,8 +70,8 @@ _SCALARS = {
     'force_pid.kp': (0.0, 'force PID proportional gain, rad per 8-bit unit (>= 0)'),
     'force_pid.ki': (0.02, 'force PID integral gain, rad per 8-bit unit per s (>= 0)'),
     'force_pid.kd': (0.0, 'force PID derivative gain, rad s per 8-bit unit (>= 0)'),
-    'force_pid.output_min': (-0.3, 'lowest distal offset from its contact position, rad'),
-    'force_pid.output_max': (0.3, 'highest distal offset from its contact position, rad'),
+    'force_pid.output_min': (-0.3, 'lowest offset along the closing direction from contact, rad'),
+    'force_pid.output_max': (0.3, 'highest offset along the closing direction from contact, rad'),
     'baseline.waypoint_timeout': (2.0, 'close_hand time-out per waypoint, s'),
     'baseline.reached_tolerance': (0.05, 'close_hand waypoint reached within, rad'),
 }

@@ -7,7 +7,7 @@ cause and handed to on_transition.
 
 Phases (Phase): IDLE (nothing to do; open or never used), TOUCH (PLANNED: follow
 the trajectory, each finger freezing on its own contact; BASELINE: close_hand),
-GRASP (force PID on the distal motors, eq. 22), HOLD (the settled set-points are
+GRASP (force PID along each finger's closing direction, eq. 22), HOLD (the settled set-points are
 kept), OPEN (remove forces, then return to the open posture) and STOPPED
 (fingers hold still after a failure or a cancel; only open leaves it).
 """
@@ -77,13 +77,13 @@ class ControllerConfig:
     """Every tunable of the controller (units in the comments)."""
 
     baseline: BaselineConfig
-    force_pid: PidGains                 # error in 8-bit units -> distal offset in rad
-    default_hardness: float = 1.0       # k_h of eq. (22), rad/s
+    force_pid: PidGains                 # error in 8-bit units -> offset in rad along closing
+    default_hardness: float = 2.0       # k_h of eq. (22), rad/s
     default_touch_timeout: float = 5.0  # s
     contact_settle_time: float = 0.1    # s, window of max(g_sa) after a finger's contact
     min_closing_speed: float = 0.1      # rad/s, floor of |omega_t| in eq. (22)
     desired_force_min: float = 2.0      # 8-bit units, clamp of g_d
-    desired_force_max: float = 150.0    # 8-bit units
+    desired_force_max: float = 40.0     # 8-bit units
     force_window: float = 0.2           # s, the force loop's feedback is max(g_sa) over it
     force_tolerance: float = 10.0       # 8-bit units, |g_d - g_sa| that counts as settled
     force_settle_time: float = 0.2      # s, all fingers within tolerance -> HOLD
@@ -184,7 +184,8 @@ class _FingerGrasp:
     closing_speed: float = math.nan     # |omega_t|, rad/s
     peak_force: float = 0.0             # max g_sa over the settling window, 8-bit
     desired_force: float = math.nan     # g_d, 8-bit
-    contact_distal: float = math.nan    # distal motor position at contact, rad
+    contact_flexion: np.ndarray | None = None    # (proximal, distal) set-points at contact, rad
+    closing_direction: np.ndarray | None = None  # unit (proximal, distal) commanded velocity
     pid: Pid | None = None
 
 
@@ -219,6 +220,9 @@ class GraspStateMachine:
                                for name, finger in hand.fingers.items()}
         self._distal = {name: hand.motor_index(finger.distal_motor)
                         for name, finger in hand.fingers.items()}
+        self._flexion = {name: [hand.motor_index(finger.proximal_motor),
+                                hand.motor_index(finger.distal_motor)]
+                         for name, finger in hand.fingers.items()}
         self._max_velocity = np.array([m.max_velocity for m in hand.motors])
         self._lower = np.array([m.lower for m in hand.motors])
         self._upper = np.array([m.upper for m in hand.motors])
@@ -394,8 +398,7 @@ class GraspStateMachine:
             motors = self._finger_motors[name]
             reading = readings.get(name)
             if not state.touched and reading is not None and reading.in_contact:
-                finger = self.hand.fingers[name]
-                flexion = [self.hand.motor_index(finger.proximal_motor), self._distal[name]]
+                flexion = self._flexion[name]
                 # |omega_t|: speed of the finger's flexion motors (proximal, distal) commanded
                 # by the trajectory when the contact arrives, floored (eq. 22 divides by it).
                 speed = float(np.linalg.norm(velocity[flexion]))
@@ -405,7 +408,9 @@ class GraspStateMachine:
                 if self._measured is not None:
                     self.set_points[motors] = np.clip(self._measured[motors],
                                                       self._lower[motors], self._upper[motors])
-                state.contact_distal = float(self.set_points[self._distal[name]])
+                state.contact_flexion = self.set_points[flexion].copy()
+                state.closing_direction = (velocity[flexion] / speed if speed > 1e-9
+                                           else np.array([0.0, 1.0]))
                 self._note(t, f'{name} touched ({reading.source_name}, g_sa '
                               f'{reading.tactile_force:.1f}, |omega_t| {speed:.3f} rad/s)')
             if state.touched:
@@ -458,9 +463,13 @@ class GraspStateMachine:
             settled &= (abs(error) <= self.config.force_tolerance
                         and reading is not None and reading.in_contact)
             errors.append(f'{name} {force:.1f}/{state.desired_force:.1f}')
+            # The PID's output moves the finger on along (or back against) its closing
+            # direction at contact: pressing on with the distal motor alone curls the
+            # fingertip and rolls its contact off the pad.
             offset = state.pid.step(error, dt)
-            k = self._distal[name]
-            target = min(max(state.contact_distal + offset, self._lower[k]), self._upper[k])
+            k = self._flexion[name]
+            target = np.clip(state.contact_flexion + offset * state.closing_direction,
+                             self._lower[k], self._upper[k])
             self.set_points[k] = _move_towards(self.set_points[k], target,
                                                self._max_velocity[k] * dt)
         if self.phase is not Phase.GRASP:
@@ -511,7 +520,7 @@ class GraspStateMachine:
             return
         for name in self._fingers:
             self._fingers[name].touched = True
-            self._fingers[name].contact_distal = float(self.set_points[self._distal[name]])
+            self._fingers[name].contact_flexion = self.set_points[self._flexion[name]].copy()
         self._grasp_start = t
         self._transition(t, Phase.HOLD, 'baseline: every finger stopped on contact; '
                          'holding positions')
@@ -522,12 +531,12 @@ class GraspStateMachine:
         if self._open_stage == 'release':
             target = self.set_points.copy()
             for name, state in self._fingers.items():
-                if state.touched and math.isfinite(state.contact_distal):
-                    target[self._distal[name]] = state.contact_distal
+                if state.touched and state.contact_flexion is not None:
+                    target[self._flexion[name]] = state.contact_flexion
             self.set_points = _move_towards(self.set_points, target, step)
             if np.allclose(self.set_points, target, atol=1e-9):
                 self._open_stage = 'return'
-                self._note(t, 'forces removed (distal motors at their contact positions)')
+                self._note(t, 'forces removed (flexion motors at their contact positions)')
             return
         target = self._open_posture
         self.set_points = _move_towards(self.set_points, target, step)

@@ -35,27 +35,30 @@ def closing_trajectory(duration=1.0):
 
 class Plant:
     """Perfect position tracking; a finger touches once its proximal set-point passes
-    contact_at (rad) and then presses with g_sa = stiffness * (distal - distal at contact)."""
+    contact_at (rad) and then presses with g_sa = touch_force + stiffness * (how far its
+    proximal and distal set-points went on past their contact values), while that is > 0."""
 
     def __init__(self, contact_at, stiffness=100.0, touch_force=30.0):
         self.contact_at = dict(contact_at)
         self.stiffness = stiffness
         self.touch_force = touch_force
-        self.distal_at_contact = {}
+        self.flexion_at_contact = {}
         self.present = True
         self.stale = False
 
     def readings(self, set_points):
         fingers = {}
         for name, finger in HAND.fingers.items():
-            proximal = set_points[HAND.motor_index(finger.proximal_motor)]
-            distal = set_points[HAND.motor_index(finger.distal_motor)]
-            touching = self.present and proximal >= self.contact_at.get(name, math.inf)
+            flexion = np.array([set_points[HAND.motor_index(finger.proximal_motor)],
+                                set_points[HAND.motor_index(finger.distal_motor)]])
+            if self.present and flexion[0] >= self.contact_at.get(name, math.inf):
+                self.flexion_at_contact.setdefault(name, flexion)
             force, hall = 0.0, 0.0
+            if self.present and name in self.flexion_at_contact:
+                pressed = float(np.sum(flexion - self.flexion_at_contact[name]))
+                force = float(np.clip(self.touch_force + self.stiffness * pressed, 0.0, 255.0))
+            touching = force > 0.0
             if touching:
-                base = self.distal_at_contact.setdefault(name, distal)
-                force = float(np.clip(self.touch_force + self.stiffness * (distal - base),
-                                      0.0, 255.0))
                 hall = 0.2
             fingers[name] = FingerReading(in_contact=touching, tactile_force=force,
                                           hall_deviation=hall, source=1 if touching else 0)
@@ -246,14 +249,16 @@ def test_open_removes_forces_then_returns_to_the_posture():
     held = machine.set_points.copy()
     assert machine.request_open(t) == 'opening'
     assert machine.phase is Phase.OPEN
-    distal = [HAND.motor_index(f.distal_motor) for f in HAND.fingers.values()]
-    proximal = [HAND.motor_index(f.proximal_motor) for f in HAND.fingers.values()]
+    flexion = [HAND.motor_index(m) for f in HAND.fingers.values()
+               for m in (f.proximal_motor, f.distal_motor)]
+    oppose = [OPPOSE]
     t = run(machine, plant, t, 10.0, stop=lambda m: any(
         c.startswith('forces removed') for _, _, c in causes(transitions)))
-    # forces first: the distal motors went back, the proximal ones did not move yet
-    assert np.array_equal(machine.set_points[proximal], held[proximal])
-    at_contact = [plant.distal_at_contact[name] for name in HAND.finger_names]
-    assert np.allclose(machine.set_points[distal], at_contact)
+    # forces first: the flexion motors went back to their contact posture, the thumb's
+    # opposition did not move yet
+    assert np.array_equal(machine.set_points[oppose], held[oppose])
+    at_contact = np.concatenate([plant.flexion_at_contact[name] for name in HAND.finger_names])
+    assert np.allclose(machine.set_points[flexion], at_contact)
     run(machine, plant, t, 10.0, stop=lambda m: m.is_open)
     assert machine.phase is Phase.IDLE and machine.is_open
     expected = np.array([m.lower for m in HAND.motors])
@@ -335,7 +340,7 @@ def test_invalid_goals_name_the_field(strategy, names, times, positions, hardnes
 def test_goal_defaults():
     goal = validate_goal(HAND, config(), 1, [], [], [], 0.0, 0.0)
     assert (goal.strategy, goal.trajectory, goal.hardness, goal.touch_timeout) == \
-        (Strategy.BASELINE, None, 1.0, 5.0)
+        (Strategy.BASELINE, None, 2.0, 5.0)
 
 
 def start_baseline(machine, t=0.0):

@@ -208,10 +208,9 @@ class Grasper:
 
     def measure_contacts(self, preset: ObjectPreset, object_id: str) -> dict:
         """Where each fingertip touches the object now (object frame; NaN: no contact)."""
-        poses = self.client.object_poses()
-        palm = self.client.palm_command
+        palm = self.client.palm_pose()
         return fingertip_contacts(self.hand, self.client.joint_positions(), palm,
-                                  poses[object_id], preset.vertices)
+                                  self.client.object_poses()[object_id], preset.vertices)
 
     def lift_and_hold(self, object_id: str, rest_height: float, hold_time: float,
                       on_phase=None) -> HoldRecord:

@@ -143,14 +143,14 @@ class HanoiGame:
         # Horizontally, keep the palm-block relation the grasp was planned for (so that
         # e_l and e_p show in the placement); vertically, descend until the block rests,
         # here by the measured height of the block in the hand.
-        held = object_in_palm(self.client.palm_command, self.client.object_poses()[block_id])
+        held = object_in_palm(self.client.palm_pose(), self.client.object_poses()[block_id])
         palm = self.client.palm_command
         place_xy = palm.position[:2] + (target[:2] - estimated.position[:2])
         drop = palm.position[2] - palm.compose(held).position[2]
         self.transfer(place_xy)
         self.grasper.move_palm(Pose.of([place_xy[0], place_xy[1],
                                         target[2] + PLACE_CLEARANCE + drop], palm.quaternion))
-        carried = object_in_palm(self.client.palm_command, self.client.object_poses()[block_id])
+        carried = object_in_palm(self.client.palm_pose(), self.client.object_poses()[block_id])
         slip = float(np.linalg.norm(carried.position - held.position))
         if slip > DROP_DISTANCE_FRACTION * preset.height:
             row['problem'] = f'dropped while carried: {slip * 1e3:.0f} mm from the hand'

@@ -131,12 +131,24 @@ class NodeClient:
         self._wait(lambda: self.now() >= end, wall_timeout,
                    f'{duration:.2f} s of sim time (is /clock running?)')
 
-    def object_poses(self, wall_timeout: float = 10.0) -> dict[str, Pose]:
-        """Ground-truth world poses of every object, from a message newer than this call."""
+    def _fresh_poses(self, wall_timeout: float) -> dict[str, Pose]:
         since = self.now()
         self._wait(lambda: self._object_stamp >= since, wall_timeout, '/sim/object_poses')
         with self._lock:
             return dict(self._object_poses)
+
+    def object_poses(self, wall_timeout: float = 10.0) -> dict[str, Pose]:
+        """Ground-truth world poses of every object, from a message newer than this call."""
+        poses = self._fresh_poses(wall_timeout)
+        poses.pop(PALM_POSE_ID, None)
+        return poses
+
+    def palm_pose(self, wall_timeout: float = 10.0) -> Pose:
+        """The palm's true world pose (arm error and sag included), as object_poses."""
+        pose = self._fresh_poses(wall_timeout).get(PALM_POSE_ID)
+        if pose is None:
+            raise RuntimeError(f'/sim/object_poses carries no {PALM_POSE_ID!r} pose')
+        return pose
 
     def fingers_in_contact(self) -> tuple[str, ...]:
         """Fingers the contact evaluator reports in contact now (none if its data is stale)."""

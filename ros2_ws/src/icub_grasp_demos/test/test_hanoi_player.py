@@ -57,6 +57,9 @@ class FakeGraph:
     def object_poses(self, wall_timeout=10.0):
         return dict(self.poses)
 
+    def palm_pose(self, wall_timeout=10.0):
+        return self.palm_command        # a perfect arm
+
     def command_palm(self, pose):
         self.palm_command = pose
         if self.held and self.drop_on_carry and \

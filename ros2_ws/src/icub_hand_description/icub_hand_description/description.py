@@ -247,11 +247,25 @@ def _finger(name: str, data: dict, coupling: DistalCoupling, radius: float) -> F
 
 
 def _fingertip(data: dict, radius: float, distal_length: float) -> Fingertip:
+    """Taxels on the pad's surface: rows at arc lengths from the fingertip's end pole.
+
+    The distal capsule ends in a hemisphere of the phalanx radius beyond the link's
+    end: a row within a quarter arc (pi r / 2) of the pole lies on that cap, a farther
+    one on the cylinder, so that the pad's taxels cover its rounded end as well.
+    """
     positions, normals = [], []
+    quarter = np.pi * radius / 2.0
     for from_tip in data['taxel_rows_from_tip']:
         for angle in data['taxel_column_angles']:
-            normal = np.array([0.0, np.cos(angle), np.sin(angle)])
-            positions.append(np.array([distal_length - from_tip, 0.0, 0.0]) + radius * normal)
+            around = np.array([0.0, np.cos(angle), np.sin(angle)])
+            if from_tip <= quarter:
+                polar = from_tip / radius                 # angle from the link's axis
+                normal = np.cos(polar) * np.array([1.0, 0.0, 0.0]) + np.sin(polar) * around
+                centre = np.array([distal_length, 0.0, 0.0])
+            else:
+                normal = around
+                centre = np.array([distal_length - (from_tip - quarter), 0.0, 0.0])
+            positions.append(centre + radius * normal)
             normals.append(normal)
     return Fingertip(pad_length=float(data['pad_length']),
                      taxel_positions=np.array(positions),

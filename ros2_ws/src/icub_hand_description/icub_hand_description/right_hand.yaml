@@ -45,11 +45,13 @@ distal_coupling:
 phalanx_radius: 0.0065                  # capsule radius of every link; [S] fingertip 13 mm wide
 
 fingertip:
-  # The pad is the last 14.5 mm of the distal link [S], on its flexion side.
-  # 12 taxels [S]: 4 rows along the link x 3 columns around it at -40, 0, +40
-  # deg from the pad normal (est.: the official taxel positions are not found).
+  # The pad is the last 14.5 mm of the fingertip [S], on its flexion side, round
+  # end included. 12 taxels [S]: 4 rows x 3 columns at -40, 0, +40 deg from the
+  # pad normal; rows at arc lengths from the fingertip's end pole along the pad's
+  # midline, three on the rounded end, the third at its rim (est.: the official
+  # taxel positions are not found).
   pad_length: 0.0145
-  taxel_rows_from_tip: [0.0020, 0.0055, 0.0090, 0.0125]
+  taxel_rows_from_tip: [0.0030, 0.0065, 0.0100, 0.0135]
   taxel_column_angles: [-0.6981317, 0.0, 0.6981317]
   taxel_radius: 0.0022
 

@@ -104,9 +104,16 @@ def test_taxels_lie_on_the_pad():
     tip = HAND.fingertip
     assert tip.taxel_positions.shape == (12, 3) == tip.taxel_normals.shape
     distal = HAND.fingers['index'].link_lengths[2]
-    assert np.all(tip.taxel_positions[:, 0] >= distal - tip.pad_length)
-    np.testing.assert_allclose(np.linalg.norm(tip.taxel_positions[:, 1:], axis=1),
-                               HAND.fingers['index'].phalanx_radius)
+    radius = HAND.fingers['index'].phalanx_radius
+    # on the distal capsule's surface, each at its outward normal from the link's axis
+    on_axis = np.zeros_like(tip.taxel_positions)
+    on_axis[:, 0] = np.clip(tip.taxel_positions[:, 0], 0.0, distal)
+    np.testing.assert_allclose(tip.taxel_positions, on_axis + radius * tip.taxel_normals,
+                               atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(tip.taxel_normals, axis=1), 1.0)
+    # within the pad: its last pad_length of the capsule, the rounded end included
+    assert np.all(tip.taxel_positions[:, 0] >= distal + radius - tip.pad_length)
+    assert np.sum(tip.taxel_positions[:, 0] > distal) == 9     # three rows on the end
     assert np.all(tip.taxel_normals[:, 1] > 0)        # all face the flexion side
 
 

@@ -35,6 +35,7 @@ class ModelOptions:
     """Simulation choices of the model (est.; README.md says why each value)."""
 
     timestep: float = 0.002                   # s
+    noslip_iterations: int = 3                # passes removing the soft contacts' friction creep
     joint_armature: float = 2e-5              # kg m^2, reflected motor inertia
     joint_damping: float = 0.002              # N m s/rad
     joint_kp: float = 2.0                     # N m/rad, theta0 and proximal servos
@@ -119,7 +120,7 @@ def hand_xml(hand: HandDescription, options: ModelOptions = ModelOptions(),
         # The theta0 bodies carry no geom: bound their mass instead of inventing a part.
         '  <compiler angle="radian" autolimits="true" boundmass="0.001" boundinertia="1e-8"/>',
         f'  <option timestep="{_v(o.timestep)}" integrator="implicitfast" cone="elliptic" '
-        'impratio="10"/>',
+        f'impratio="10" noslip_iterations="{o.noslip_iterations}"/>',
         '  <default>',
         '    <default class="icub_hand">',
         f'      <joint type="hinge" armature="{_v(o.joint_armature)}" '
