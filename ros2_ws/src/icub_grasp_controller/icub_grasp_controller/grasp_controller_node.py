@@ -265,8 +265,10 @@ class GraspControllerNode(Node):
         self._control_step()
 
     def _contacts_fresh(self) -> bool:
+        # This period's sample, not the previous one: acting on contacts one period old
+        # lets a finger press on 20 ms past its touch, which tipped the object.
         period = 1.0 / self.get_parameter('publish_rate_hz').value
-        return self._contacts_stamp >= self._now() - 1.5 * period
+        return self._contacts_stamp >= self._now() - 0.5 * period
 
     def _control_step(self) -> None:
         self._deferred_since = None

@@ -67,3 +67,8 @@ class Pid:
         raw = proportional + self._integral + damping
         self.output = min(max(raw, g.output_min), g.output_max)
         return self.output
+
+    @property
+    def saturated_high(self) -> bool:
+        """Whether the output sits at output_max (it can push no further)."""
+        return self.output >= self.gains.output_max

@@ -434,8 +434,12 @@ class GraspStateMachine:
     def _enter_grasp(self, t: float) -> None:
         cfg = self.config
         parts = []
+        # Eq. (22) per finger; every finger then squeezes at the largest of them, so that
+        # thumb and fingers oppose with balanced forces: a finger that happened to touch
+        # lightly would otherwise give way to the others and let the object roll.
+        desired = max(state.peak_force * self._goal.hardness / state.closing_speed
+                      for state in self._fingers.values())
         for name, state in self._fingers.items():
-            desired = state.peak_force * self._goal.hardness / state.closing_speed  # eq. (22)
             state.desired_force = float(np.clip(desired, cfg.desired_force_min,
                                                 cfg.desired_force_max))
             state.pid = Pid(cfg.force_pid)
@@ -458,11 +462,6 @@ class GraspStateMachine:
         for name, state in self._fingers.items():
             force = filtered[name]
             error = state.desired_force - force
-            # a finger that lost its contact is not settled, however small its g_d
-            reading = readings.get(name)
-            settled &= (abs(error) <= self.config.force_tolerance
-                        and reading is not None and reading.in_contact)
-            errors.append(f'{name} {force:.1f}/{state.desired_force:.1f}')
             # The PID's output moves the finger on along (or back against) its closing
             # direction at contact: pressing on with the distal motor alone curls the
             # fingertip and rolls its contact off the pad.
@@ -472,6 +471,15 @@ class GraspStateMachine:
                              self._lower[k], self._upper[k])
             self.set_points[k] = _move_towards(self.set_points[k], target,
                                                self._max_velocity[k] * dt)
+            # Settled: in contact (a finger that lost it is not, however small its g_d)
+            # and at g_d within tolerance, or short of it with the PID at its limit
+            # (pressing as far as allowed).
+            reading = readings.get(name)
+            reached = abs(error) <= self.config.force_tolerance or \
+                (error > 0.0 and state.pid.saturated_high)
+            settled &= reached and reading is not None and reading.in_contact
+            errors.append(f'{name} {force:.1f}/{state.desired_force:.1f}'
+                          + (' (at its limit)' if state.pid.saturated_high else ''))
         if self.phase is not Phase.GRASP:
             return
         if settled:

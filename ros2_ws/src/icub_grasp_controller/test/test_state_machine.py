@@ -56,7 +56,9 @@ class Plant:
             force, hall = 0.0, 0.0
             if self.present and name in self.flexion_at_contact:
                 pressed = float(np.sum(flexion - self.flexion_at_contact[name]))
-                force = float(np.clip(self.touch_force + self.stiffness * pressed, 0.0, 255.0))
+                touch = self.touch_force.get(name) if isinstance(self.touch_force, dict) \
+                    else self.touch_force
+                force = float(np.clip(touch + self.stiffness * pressed, 0.0, 255.0))
             touching = force > 0.0
             if touching:
                 hall = 0.2
@@ -139,6 +141,18 @@ def test_desired_force_is_eq_22_clamped():
     expected = max(40.0 * 0.5 / omega, 20.0)
     grasp = [c for s, g, c in causes(transitions) if g == 'GRASP' and s == 'TOUCH'][0]
     assert f'index g_d {expected:.1f}' in grasp
+
+
+def test_every_finger_squeezes_at_the_largest_desired_force():
+    machine, transitions = make_machine(desired_force_min=2.0, desired_force_max=200.0)
+    plant = Plant(CONTACTS, touch_force={'thumb': 10.0, 'index': 40.0, 'middle': 20.0})
+    start_planned(machine, hardness=0.5)
+    run(machine, plant, 0.0, 5.0, stop=lambda m: m.phase is Phase.GRASP)
+    # eq. (22) for the index, the hardest toucher, is the set-point of all three
+    expected = 40.0 * 0.5 / math.hypot(1.2, 2.0)
+    grasp = [c for s, g, c in causes(transitions) if g == 'GRASP' and s == 'TOUCH'][0]
+    for name in HAND.finger_names:
+        assert f'{name} g_d {expected:.1f}' in grasp
 
 
 def test_touch_timeout_names_the_fingers_that_never_touched():
