@@ -2,10 +2,7 @@
 
 Each test runs a reduced job (a reduced Experiment A; a two-block Towers of Hanoi)
 as a subprocess, like `make demo` does, and checks its exit status, that every node
-stopped cleanly, and the presence and form of its outputs. Whether the grasps
-succeed is checked last: while the planned grasps still slip in MuJoCo (issue 7's
-open work), a failed grasp makes the test xfail with what failed, after every
-other check has passed.
+stopped cleanly, that every grasp succeeded, and the presence and form of its outputs.
 """
 
 import csv
@@ -30,9 +27,6 @@ def _run_script(script: str, results: pathlib.Path, *args: str) -> subprocess.Co
     print(process.stdout[-4000:])
     print(process.stderr[-4000:])
     return process
-
-
-GRASPS_SLIP = 'known open issue: planned grasps slip or lose a finger in MuJoCo'
 
 
 def _assert_clean_run(process: subprocess.CompletedProcess, results: pathlib.Path,
@@ -70,8 +64,7 @@ def test_reduced_experiment_a(tmp_path):
     assert any(line.startswith('| 0 % XY | ') and line.endswith('| 4/4, 0.8 |')
                for line in table)
     failed = [f"{t['label']}: {t['failed']}" for t in trials if not t['success']]
-    if failed:
-        pytest.xfail(f'{GRASPS_SLIP}: {"; ".join(failed)}')
+    assert not failed, failed
     assert all(t['hold_s'] >= 9.8 for t in trials)
     assert any(line.startswith('| 0 % XY | 1/1, ') for line in table)
 
@@ -79,15 +72,11 @@ def test_reduced_experiment_a(tmp_path):
 @pytest.mark.timeout(JOB_TIMEOUT_S + 30)
 def test_two_block_hanoi(tmp_path):
     process = _run_script('hanoi_demo.sh', tmp_path, '--blocks', '2')
-    # exit status 2: the game stopped loudly at a dropped or misplaced block
-    _assert_clean_run(process, tmp_path, allowed_codes=(0, 2))
     progress = [line for line in process.stdout.splitlines() if ' move ' in line]
+    # exit status 2 would be the game stopping loudly at a dropped or misplaced block
+    _assert_clean_run(process, tmp_path)
     data = json.loads((tmp_path / 'hanoi.json').read_text())
-    assert (process.returncode == 0) == bool(data['success'])
-    if process.returncode == 2:
-        assert 1 <= len(progress) <= 3 and data['placed'] < 3
-        pytest.xfail(f'{GRASPS_SLIP}: {progress[-1]}')
-    assert len(progress) == 3
+    assert len(progress) == 3, progress
     assert data['success'] and data['placed'] == 3
     moves = data['moves']
     assert [(m['block'], m['source'], m['target']) for m in moves] == [

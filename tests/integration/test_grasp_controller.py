@@ -29,14 +29,15 @@ STATUS_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 class ScriptedHand:
     """A stand-in simulator in the test's node: /clock, motor states that follow the
     commands exactly, and contacts once a finger's proximal motor passes CONTACT_AT,
-    with g_sa rising with its distal motor. Steps 20 ms of sim time every 10 ms."""
+    with g_sa rising as its proximal and distal motors go on past their contact values
+    (while that is > 0). Steps 20 ms of sim time every 10 ms."""
 
     def __init__(self, node):
         self.node = node
         self.lock = threading.Lock()
         self.time_ns = 1_000_000_000
         self.positions = START.copy()
-        self.distal_at_contact = {}
+        self.flexion_at_contact = {}
         self.publish_contacts = True
         self.stale = False
         self.clock = node.create_publisher(Clock, '/clock', 10)
@@ -60,13 +61,15 @@ class ScriptedHand:
             positions = self.positions.copy()
             fingers = []
             for name, finger in HAND.fingers.items():
-                proximal = positions[HAND.motor_index(finger.proximal_motor)]
-                distal = positions[HAND.motor_index(finger.distal_motor)]
-                touching = proximal >= CONTACT_AT[name] - 1e-6
+                flexion = np.array([positions[HAND.motor_index(finger.proximal_motor)],
+                                    positions[HAND.motor_index(finger.distal_motor)]])
+                if flexion[0] >= CONTACT_AT[name] - 1e-6:
+                    self.flexion_at_contact.setdefault(name, flexion)
                 force = 0.0
-                if touching:
-                    base = self.distal_at_contact.setdefault(name, distal)
-                    force = float(np.clip(30.0 + 100.0 * (distal - base), 0.0, 255.0))
+                if name in self.flexion_at_contact:
+                    pressed = float(np.sum(flexion - self.flexion_at_contact[name]))
+                    force = float(np.clip(30.0 + 100.0 * pressed, 0.0, 255.0))
+                touching = force > 0.0
                 fingers.append(FingerContact(
                     finger=name, in_contact=bool(touching),
                     source=FingerContact.TACTILE if touching else FingerContact.NONE,
@@ -253,9 +256,6 @@ def planned_goal(ros_node, launch, cube):
                              strategy=ExecuteGrasp.Goal.PLANNED)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    'known open issue (issue 7): in some runs the index or middle pad loses the cube during '
-    'GRASP (g_sa 1-2), so the grasp times out; the outcome depends on DDS timing'))
 def test_sim_planned_cube_reaches_hold_and_stays_when_lifted(rig, ros_node, launch):
     from geometry_msgs.msg import PoseStamped
     from icub_grasp_interfaces.msg import ObjectPoses
@@ -278,7 +278,10 @@ def test_sim_planned_cube_reaches_hold_and_stays_when_lifted(rig, ros_node, laun
     after = wait_for_message(
         ros_node, ObjectPoses, '/sim/object_poses', timeout=20.0,
         predicate=lambda m: m.header.stamp.sec >= before.header.stamp.sec + 2)
-    assert after.poses[0].position.z - before.poses[0].position.z > 0.04
+    def cube_height(poses):
+        return poses.poses[list(poses.object_ids).index('cube')].position.z
+
+    assert cube_height(after) - cube_height(before) > 0.04
     status = wait_for_message(ros_node, String, '/grasp_controller/status', timeout=5.0,
                               qos=STATUS_QOS)
     assert status.data.startswith('HOLD'), status.data
