@@ -7,9 +7,10 @@ cause and handed to on_transition.
 
 Phases (Phase): IDLE (nothing to do; open or never used), TOUCH (PLANNED: follow
 the trajectory, each finger freezing on its own contact; BASELINE: close_hand),
-GRASP (force PID along each finger's closing direction, eq. 22), HOLD (the settled set-points are
-kept), OPEN (remove forces, then return to the open posture) and STOPPED
-(fingers hold still after a failure or a cancel; only open leaves it).
+GRASP (force PID along each finger's closing direction, eq. 22), HOLD (the
+settled set-points are kept), OPEN (remove forces, then return to the open
+posture) and STOPPED (fingers hold still after a failure or a cancel; only open
+leaves it).
 """
 
 from dataclasses import dataclass
@@ -218,8 +219,6 @@ class GraspStateMachine:
         self._force_history = collections.deque()   # (receive time, {finger: g_sa})
         self._finger_motors = {name: [hand.motor_index(m) for m in finger.motor_names]
                                for name, finger in hand.fingers.items()}
-        self._distal = {name: hand.motor_index(finger.distal_motor)
-                        for name, finger in hand.fingers.items()}
         self._flexion = {name: [hand.motor_index(finger.proximal_motor),
                                 hand.motor_index(finger.distal_motor)]
                          for name, finger in hand.fingers.items()}
@@ -439,9 +438,9 @@ class GraspStateMachine:
         # lightly would otherwise give way to the others and let the object roll.
         desired = max(state.peak_force * self._goal.hardness / state.closing_speed
                       for state in self._fingers.values())
+        desired = float(np.clip(desired, cfg.desired_force_min, cfg.desired_force_max))
         for name, state in self._fingers.items():
-            state.desired_force = float(np.clip(desired, cfg.desired_force_min,
-                                                cfg.desired_force_max))
+            state.desired_force = desired
             state.pid = Pid(cfg.force_pid)
             parts.append(f'{name} g_d {state.desired_force:.1f}')
         self._grasp_start = t
