@@ -17,7 +17,7 @@ import numpy as np
 
 from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSettings, \
     scene_object
-from icub_grasp_demos.node_client import NodeClient, NodeError, run
+from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
 from icub_grasp_demos.protocol import grasp_region, region_area
 from icub_grasp_demos.report import plot_piope, write_csv, write_json
@@ -116,11 +116,4 @@ def main(argv=None):
     """Console script."""
     args = parse_args(sys.argv[1:] if argv is None else argv)
 
-    def program(client):
-        try:
-            return run_grid(client, args)
-        except (NodeError, RuntimeError) as error:
-            print(f'[experiment_b] error: {error}', file=sys.stderr)
-            return 1
-
-    sys.exit(run(program, 'experiment_b'))
+    sys.exit(run(lambda client: run_grid(client, args), 'experiment_b'))

@@ -208,9 +208,9 @@ class Grasper:
 
     def measure_contacts(self, preset: ObjectPreset, object_id: str) -> dict:
         """Where each fingertip touches the object now (object frame; NaN: no contact)."""
-        palm = self.client.palm_pose()
+        palm, objects = self.client.scene_poses()
         return fingertip_contacts(self.hand, self.client.joint_positions(), palm,
-                                  self.client.object_poses()[object_id], preset.vertices)
+                                  objects[object_id], preset.vertices)
 
     def lift_and_hold(self, object_id: str, rest_height: float, hold_time: float,
                       on_phase=None) -> HoldRecord:

@@ -100,6 +100,11 @@ class HanoiGame:
         self.grasper.move_palm(Pose.of([xy[0], xy[1], height],
                                        palm.quaternion if quaternion is None else quaternion))
 
+    def _palm_and_block(self, block_id: str) -> tuple[Pose, Pose]:
+        """The palm's and the block's true world poses, from one message."""
+        palm, objects = self.client.scene_poses()
+        return palm, objects[block_id]
+
     def play_move(self, game: int, move, snapshot_dir: pathlib.Path | None) -> dict:
         """Carry out one move; the row of the report (placed False when it failed)."""
         block_id = self.block_id(move.block)
@@ -143,14 +148,14 @@ class HanoiGame:
         # Horizontally, keep the palm-block relation the grasp was planned for (so that
         # e_l and e_p show in the placement); vertically, descend until the block rests,
         # here by the measured height of the block in the hand.
-        held = object_in_palm(self.client.palm_pose(), self.client.object_poses()[block_id])
+        held = object_in_palm(*self._palm_and_block(block_id))
         palm = self.client.palm_command
         place_xy = palm.position[:2] + (target[:2] - estimated.position[:2])
         drop = palm.position[2] - palm.compose(held).position[2]
         self.transfer(place_xy)
         self.grasper.move_palm(Pose.of([place_xy[0], place_xy[1],
                                         target[2] + PLACE_CLEARANCE + drop], palm.quaternion))
-        carried = object_in_palm(self.client.palm_pose(), self.client.object_poses()[block_id])
+        carried = object_in_palm(*self._palm_and_block(block_id))
         slip = float(np.linalg.norm(carried.position - held.position))
         if slip > DROP_DISTANCE_FRACTION * preset.height:
             row['problem'] = f'dropped while carried: {slip * 1e3:.0f} mm from the hand'
@@ -229,11 +234,4 @@ def main(argv=None):
     """Console script."""
     args = parse_args(sys.argv[1:] if argv is None else argv)
 
-    def program(client):
-        try:
-            return play(client, args)
-        except (NodeError, RuntimeError) as error:
-            print(f'[hanoi] error: {error}', file=sys.stderr)
-            return 1
-
-    sys.exit(run(program, 'hanoi'))
+    sys.exit(run(lambda client: play(client, args), 'hanoi'))

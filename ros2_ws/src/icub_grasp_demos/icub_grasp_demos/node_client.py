@@ -32,8 +32,6 @@ from icub_grasp_demos.poses import Pose
 _POLL_S = 0.005                 # wall s between checks of a wait
 SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
 NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
-# The palm's true pose, when the simulator publishes it among the object poses.
-PALM_POSE_ID = 'hand_base'
 
 
 class NodeError(RuntimeError):
@@ -101,7 +99,7 @@ class NodeClient:
         with self._lock:
             self._object_poses, self._object_stamp = poses, stamp
             if self._recording is not None:
-                self._recording.append((stamp, poses.get(PALM_POSE_ID, self.palm_command),
+                self._recording.append((stamp, poses.get(ObjectPoses.PALM_ID, self.palm_command),
                                         poses))
 
     def _on_contacts(self, msg: ContactState) -> None:
@@ -131,24 +129,23 @@ class NodeClient:
         self._wait(lambda: self.now() >= end, wall_timeout,
                    f'{duration:.2f} s of sim time (is /clock running?)')
 
-    def _fresh_poses(self, wall_timeout: float) -> dict[str, Pose]:
+    def scene_poses(self, wall_timeout: float = 10.0) -> tuple[Pose, dict[str, Pose]]:
+        """(palm, {id: object}) true world poses from one message newer than this call.
+
+        The palm's pose includes the arm's error and sag.
+        """
         since = self.now()
         self._wait(lambda: self._object_stamp >= since, wall_timeout, '/sim/object_poses')
         with self._lock:
-            return dict(self._object_poses)
+            poses = dict(self._object_poses)
+        palm = poses.pop(ObjectPoses.PALM_ID, None)
+        if palm is None:
+            raise RuntimeError(f'/sim/object_poses carries no {ObjectPoses.PALM_ID!r} pose')
+        return palm, poses
 
     def object_poses(self, wall_timeout: float = 10.0) -> dict[str, Pose]:
-        """Ground-truth world poses of every object, from a message newer than this call."""
-        poses = self._fresh_poses(wall_timeout)
-        poses.pop(PALM_POSE_ID, None)
-        return poses
-
-    def palm_pose(self, wall_timeout: float = 10.0) -> Pose:
-        """The palm's true world pose (arm error and sag included), as object_poses."""
-        pose = self._fresh_poses(wall_timeout).get(PALM_POSE_ID)
-        if pose is None:
-            raise RuntimeError(f'/sim/object_poses carries no {PALM_POSE_ID!r} pose')
-        return pose
+        """Ground-truth world poses of every object, as scene_poses."""
+        return self.scene_poses(wall_timeout)[1]
 
     def fingers_in_contact(self) -> tuple[str, ...]:
         """Fingers the contact evaluator reports in contact now (none if its data is stale)."""
@@ -314,11 +311,18 @@ def _process_alive(pid: int) -> bool:
 
 
 def run(program, name: str, argv=None) -> int:
-    """Run program(client) -> exit status with rclpy set up and torn down; 130 on SIGINT."""
+    """Run program(client) -> exit status with rclpy set up and torn down.
+
+    A RuntimeError (NodeError: a node failing; or a plan that cannot be used) is
+    printed as "[name] error: ..." and gives 1; SIGINT gives 130.
+    """
     rclpy.init(args=argv)
     client = NodeClient(name)
     try:
         return int(program(client))
+    except RuntimeError as error:
+        print(f'[{name}] error: {error}', file=sys.stderr)
+        return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
     finally:

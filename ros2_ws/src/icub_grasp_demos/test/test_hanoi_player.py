@@ -57,8 +57,8 @@ class FakeGraph:
     def object_poses(self, wall_timeout=10.0):
         return dict(self.poses)
 
-    def palm_pose(self, wall_timeout=10.0):
-        return self.palm_command        # a perfect arm
+    def scene_poses(self, wall_timeout=10.0):
+        return self.palm_command, dict(self.poses)     # a perfect arm
 
     def command_palm(self, pose):
         self.palm_command = pose

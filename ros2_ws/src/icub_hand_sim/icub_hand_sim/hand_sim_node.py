@@ -27,7 +27,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from icub_hand_sim.conversions import pose_from_msg, pose_to_msg, scene_object_from_msg, stamp
-from icub_hand_sim.mjcf import BASE_BODY, ModelOptions
+from icub_hand_sim.mjcf import ModelOptions
 from icub_hand_sim.scene import STANDARD_SCENES
 from icub_hand_sim.simulator import HandSimulator, set_warning_handler, SimConfig
 
@@ -322,8 +322,7 @@ class HandSimNode(Node):
         objects = ObjectPoses()
         objects.header.stamp = header_stamp
         objects.header.frame_id = 'world'
-        # The palm's true pose rides along under the model's reserved id of its body.
-        poses = {BASE_BODY: self.sim.base_pose(), **self.sim.object_poses()}
+        poses = {ObjectPoses.PALM_ID: self.sim.base_pose(), **self.sim.object_poses()}
         for object_id, (position, quat) in poses.items():
             objects.object_ids.append(object_id)
             objects.poses.append(pose_to_msg(position, quat))
