@@ -219,12 +219,8 @@ class Grasper:
         self.move_palm(lifted)
         if on_phase:
             on_phase('lifted')
-        self.client.start_recording()
-        try:
-            self.client.sleep(hold_time)
-        finally:
-            samples = self.client.stop_recording()
-        samples = [s for s in samples if object_id in s[2] and s[1] is not None]
+        samples = [s for s in self.client.record_poses(hold_time)
+                   if object_id in s[2] and s[1] is not None]
         if not samples:
             return HoldRecord(0.0, float('nan'), float('nan'), self.client.fingers_in_contact())
         stamps = [s[0] for s in samples]

@@ -30,6 +30,7 @@ from std_srvs.srv import Trigger
 from icub_grasp_demos.poses import Pose
 
 _POLL_S = 0.005                 # wall s between checks of a wait
+_STAMP_TOLERANCE_S = 1e-6       # sim s: stamps are whole nanoseconds of float times
 SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
 NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
 
@@ -99,8 +100,7 @@ class NodeClient:
         with self._lock:
             self._object_poses, self._object_stamp = poses, stamp
             if self._recording is not None:
-                self._recording.append((stamp, poses.get(ObjectPoses.PALM_ID, self.palm_command),
-                                        poses))
+                self._recording.append((stamp, poses.get(ObjectPoses.PALM_ID), poses))
 
     def _on_contacts(self, msg: ContactState) -> None:
         with self._lock:
@@ -160,15 +160,22 @@ class NodeClient:
         with self._lock:
             return dict(self._joints)
 
-    def start_recording(self) -> None:
-        """Keep every (stamp s, palm pose, object poses) from now on."""
+    def record_poses(self, duration: float, wall_timeout: float = 60.0) -> list:
+        """Every (stamp s, palm pose, object poses) over the next duration s of sim time.
+
+        Recording ends with the first sample stamped at the end, not with the clock
+        reaching it: /clock runs ahead of the poses of the same instant, so the last
+        sample would otherwise be missed whenever DDS delivers it late.
+        """
         with self._lock:
             self._recording = []
-
-    def stop_recording(self) -> list:
-        """The samples kept since start_recording."""
-        with self._lock:
-            samples, self._recording = self._recording or [], None
+        end = self.now() + duration
+        try:
+            self._wait(lambda: self._object_stamp >= end - _STAMP_TOLERANCE_S, wall_timeout,
+                       f'{duration:.2f} s of /sim/object_poses')
+        finally:
+            with self._lock:
+                samples, self._recording = self._recording or [], None
         return samples
 
     # Readiness -------------------------------------------------------------------------

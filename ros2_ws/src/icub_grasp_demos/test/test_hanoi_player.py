@@ -112,10 +112,9 @@ class FakeGraph:
     def joint_positions(self):
         return {}
 
-    def start_recording(self):
+    def record_poses(self, duration, wall_timeout=60.0):
         self.recording = []
-
-    def stop_recording(self):
+        self.sleep(duration)
         samples, self.recording = self.recording, None
         return samples
 
