@@ -142,7 +142,9 @@ FINGER_NAMES = ('thumb', 'index', 'middle')
 # (object frame, m; thumb on the -x face, index and middle on the +x face). Found by
 # a search over the fingers' pad postures (free-motion coupling) for pads that face
 # each other across the width within 35 deg, at one height a quarter of the block's
-# height above its centre, with the thumb between index and middle.
+# height above its centre, with the thumb between index and middle. The 46 mm centre
+# lies between those of 40 and 52 mm: the search's own pick, 8 mm nearer the palm, left
+# the middle finger short of the block at the far end of the PIOPE (coverage 0.89).
 _OPPOSED_GRASPS = {
     0.030: ((0.0321, -0.0165, 0.0603),
             ((-0.0150, -0.0023, 0.0075), (0.0156, 0.0090, 0.0075), (0.0143, -0.0090, 0.0075))),
@@ -150,7 +152,7 @@ _OPPOSED_GRASPS = {
             ((-0.0170, -0.0023, 0.0075), (0.0177, 0.0090, 0.0075), (0.0166, -0.0090, 0.0074))),
     0.040: ((0.0454, -0.0165, 0.0475),
             ((-0.0200, -0.0026, 0.0075), (0.0194, 0.0090, 0.0075), (0.0205, -0.0090, 0.0075))),
-    0.046: ((0.0511, -0.0165, 0.0402),
+    0.046: ((0.0455, -0.0165, 0.0480),
             ((-0.0230, -0.0010, 0.0075), (0.0234, 0.0090, 0.0074), (0.0229, -0.0090, 0.0075))),
     0.052: ((0.0455, -0.0165, 0.0486),
             ((-0.0260, -0.0003, 0.0075), (0.0266, 0.0090, 0.0075), (0.0261, -0.0090, 0.0075))),

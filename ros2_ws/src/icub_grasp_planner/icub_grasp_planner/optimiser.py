@@ -23,6 +23,7 @@ from icub_grasp_planner.template import first_run, template_motors, trapezoidal_
 from icub_grasp_planner.touch_sim import Interrupted, TouchConfig, TouchSimulator
 
 NO_CONTACT_ERROR = 0.1     # m: grasp-point error charged to a finger with no reachable path
+SCREEN_SHARE = 0.25        # of the initial candidates screened at the centre, kept for the corners
 
 
 class PlanStatus(enum.Enum):
@@ -196,10 +197,10 @@ def motor_trajectory(hand: HandDescription, simulator: TouchSimulator, theta0, a
 def initial_population(problem: GraspProblem, config: PlannerConfig) -> np.ndarray:
     """The first population (N, n_var): the best of initial_candidates seeded random ones.
 
-    The candidates are screened in one vectorised evaluation on the PIOPE's corners
-    and centre (the hardest and the nominal samples); best = least constraint
-    violation, then least cost. This gives the small population a better start
-    than population_size random draws.
+    Screened in two vectorised rounds: every candidate at the PIOPE's centre (the
+    nominal sample), then the best SCREEN_SHARE of them also at its corners (the
+    hardest samples); best = least constraint violation, then least cost. This gives
+    the small population a better start than population_size random draws.
     """
     rng = np.random.default_rng(config.seed)
     count = max(config.initial_candidates, config.population_size)
@@ -207,11 +208,13 @@ def initial_population(problem: GraspProblem, config: PlannerConfig) -> np.ndarr
     extreme = np.abs(problem.offsets).max(axis=0)
     corners = np.all(np.isclose(np.abs(problem.offsets), extreme), axis=-1)
     centre = np.all(problem.offsets == 0.0, axis=-1)
-    screen = problem.offsets[corners | centre]
-    outcome = problem.simulator.simulate(*problem.decode(x), screen, problem.interrupt)
-    cost, violation = problem.scores(outcome)
-    order = np.lexsort((cost, violation))
-    return x[order[:config.population_size]]
+    screens = [problem.offsets[centre]] if centre.any() else []
+    for screen in screens + [problem.offsets[corners | centre]]:
+        outcome = problem.simulator.simulate(*problem.decode(x), screen, problem.interrupt)
+        cost, violation = problem.scores(outcome)
+        kept = max(config.population_size, int(np.ceil(SCREEN_SHARE * len(x))))
+        x = x[np.lexsort((cost, violation))[:kept]]
+    return x[:config.population_size]
 
 
 def plan(hand: HandDescription, simulator: TouchSimulator, grasp_points, offsets,

@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from icub_hand_description import load_hand
-from icub_grasp_planner.objects import preset
-from icub_grasp_planner.optimiser import (GraspProblem, plan, PlannerConfig, PlanStatus)
+from icub_grasp_planner.objects import preset, PRESET_NAMES
+from icub_grasp_planner.optimiser import (GraspProblem, initial_population, plan, PlannerConfig,
+                                          PlanStatus)
 from icub_grasp_planner.piope import sample_offsets
 from icub_grasp_planner.touch_sim import quaternion_matrix, TouchSimulator
 
@@ -87,3 +88,31 @@ def test_cancel_during_the_first_evaluation_returns_no_trajectory(simulator):
     assert result.status is PlanStatus.CANCELED
     assert result.trajectory is None and result.coverage == 0.0
     assert len(calls) == 1
+
+
+def test_screened_first_population_beats_as_many_random_draws(simulator):
+    config = PlannerConfig(seed=2)
+    problem = GraspProblem(simulator, CUBE.grasp_points, OFFSETS, config)
+    first = initial_population(problem, config)
+    assert first.shape == (config.population_size, problem.n_var)
+    assert np.all((first >= problem.xl) & (first <= problem.xu))
+    rng = np.random.default_rng(config.seed)
+    drawn = problem.xl + rng.random((config.population_size, problem.n_var)) * (
+        problem.xu - problem.xl)
+    screened_cost, screened_violation = problem.scores(problem.outcome(first))
+    drawn_cost, drawn_violation = problem.scores(problem.outcome(drawn))
+    assert screened_violation.min() <= drawn_violation.min()
+    assert screened_violation.min() < drawn_violation.min() or \
+        screened_cost[screened_violation == 0].min() < drawn_cost[drawn_violation == 0].min()
+
+
+@pytest.mark.parametrize('name', PRESET_NAMES)
+def test_every_preset_is_planned_over_its_whole_piope(name):
+    item = preset(name)
+    simulator = TouchSimulator(HAND, item.model, item.position,
+                               quaternion_matrix(item.orientation))
+    result = plan(HAND, simulator, item.grasp_points,
+                  sample_offsets(item.required_piope, 0.008), PlannerConfig(seed=1))
+    assert result.status is PlanStatus.SUCCESS, result.message
+    assert result.coverage == 1.0
+    assert result.mean_error < 0.012
