@@ -24,7 +24,7 @@ import threading
 import time
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
-import domain_coordinator
+from icub_grasp_demos.local_domain import local_domain
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_hand_description import load_hand
 import numpy as np
@@ -184,7 +184,7 @@ def main():
                         help='first time a bare relay of TactileArray (tests/support/'
                         'interface_echo_node.py): the transport floor of this machine')
     options = parser.parse_args()
-    with domain_coordinator.domain_id() as domain:
+    with local_domain() as domain:
         os.environ['ROS_DOMAIN_ID'] = str(domain)
         os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
         if options.baseline:

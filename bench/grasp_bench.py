@@ -24,7 +24,7 @@ import threading
 import time
 
 from ament_index_python.packages import get_package_prefix
-import domain_coordinator
+from icub_grasp_demos.local_domain import local_domain
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_grasp_planner.conversions import goal_from_preset
@@ -153,7 +153,7 @@ def main():
     os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
     report = {'planned': {}, 'baseline': {}, 'planning_wall_s': {}}
     started = time.monotonic()
-    with domain_coordinator.domain_id() as domain, tempfile.TemporaryDirectory() as folder:
+    with local_domain() as domain, tempfile.TemporaryDirectory() as folder:
         os.environ['ROS_DOMAIN_ID'] = str(domain)
         rclpy.init()
         node = rclpy.create_node('grasp_bench')

@@ -20,19 +20,11 @@ _log() { printf '[%s] %s\n' "${JOB_NAME:-nodes}" "$*" >&2; }
 
 _demos_config() { echo "$ICUB_ROOT/ros2_ws/install/icub_grasp_demos/share/icub_grasp_demos/config/$1"; }
 
-# Reserve a domain id through domain_coordinator (held by a co-process for as long as
-# this script runs); ids are tried from 71 up, away from the ids people pick by hand.
+# Reserve a domain id (icub_grasp_demos.local_domain: through domain_coordinator, held
+# by a co-process for as long as this script runs, its stale shared-memory ports
+# removed); ids are tried from 71 up, away from the ids people pick by hand.
 _reserve_domain() {
-  coproc DOMAIN_HOLDER {
-    exec "$ICUB_ROOT/scripts/run" python -c '
-import sys
-import domain_coordinator
-ids = iter(list(range(71, 101)) + list(range(1, 71)))
-with domain_coordinator.domain_id(selector=lambda: next(ids)) as domain:
-    print(domain, flush=True)
-    sys.stdin.read()
-'
-  }
+  coproc DOMAIN_HOLDER { exec "$ICUB_ROOT/scripts/run" python -m icub_grasp_demos.local_domain; }
   DOMAIN_HOLDER_PID=$DOMAIN_HOLDER_PID
   local domain=''
   read -r -t 60 domain <&"${DOMAIN_HOLDER[0]}" || true
@@ -81,7 +73,8 @@ _on_signal() {
   exit 130
 }
 
-# node_start <package> <executable> <params yaml>...: one node in the background.
+# node_start <package> <executable> <params yaml>...: one node in the background (the
+# job's yaml sets use_sim_time per node).
 node_start() {
   local package="$1" executable="$2"
   shift 2
@@ -91,7 +84,7 @@ node_start() {
   # MUJOCO_LOG.TXT) stay with the results.
   (cd "$LOG_DIR" && exec "$ICUB_ROOT/scripts/run" \
     "$ICUB_ROOT/ros2_ws/install/$package/lib/$package/$executable" \
-    --ros-args "${params[@]}" -p use_sim_time:=true) \
+    --ros-args "${params[@]}") \
     >"$LOG_DIR/$executable.log" 2>&1 </dev/null &
   NODE_PIDS+=("$!")
   NODE_NAMES+=("$executable")

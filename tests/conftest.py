@@ -10,15 +10,15 @@ import pytest
 os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
-import domain_coordinator  # noqa: E402
 import harness  # noqa: E402
+from icub_grasp_demos.local_domain import local_domain  # noqa: E402
 import rclpy  # noqa: E402
 
 
 @pytest.fixture(scope='session')
 def ros_domain():
     """A ROS_DOMAIN_ID of this pytest session's own, reserved machine-wide."""
-    with domain_coordinator.domain_id() as domain:
+    with local_domain() as domain:
         os.environ['ROS_DOMAIN_ID'] = str(domain)
         rclpy.init()
         try:
