@@ -4,6 +4,7 @@
 # localisation error e_l (its --localisation-error option).
 hand_sim:
   ros__parameters:
+    use_sim_time: true
     real_time_factor: 0.0              # sim s per wall s; 0 = as fast as possible
     lockstep: true                     # one control period per controller command
     lockstep_timeout_s: 1.0            # s (wall)
@@ -17,9 +18,17 @@ hand_sim:
 # on a loaded machine the contact stream may then lag by a few control periods.
 contact_evaluator:
   ros__parameters:
+    use_sim_time: true
     stale_timeout: 0.5                 # s (node clock), inputs older than this are stale
 grasp_controller:
   ros__parameters:
+    use_sim_time: true
     contacts_timeout: 0.5              # s (node clock): longest gap between /hand/contacts
     stale_wall_timeout: 2.0            # s (wall): longest gap of /hand/contacts or the clock
     force_settle_time: 0.6             # s: a longer settled grasp holds through the 10 s test
+# The planner keeps no time of the simulation (its budget is wall-clock time, its
+# markers are stamped 0 = the latest transform): on sim time it would wake on every
+# /clock message, and its multi-threaded executor spent half a core doing so.
+planner:
+  ros__parameters:
+    use_sim_time: false

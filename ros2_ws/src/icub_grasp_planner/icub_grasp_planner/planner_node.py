@@ -20,6 +20,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.time import Time
 from visualization_msgs.msg import MarkerArray
 
 from icub_grasp_planner import conversions
@@ -203,8 +204,9 @@ class PlannerNode(Node):
         phi = config.touch.phi
         paths = [template_points(chain, result.theta0[f], result.alpha[f], result.beta[f], phi)
                  for f, chain in enumerate(simulator.chains)]
+        # Stamped 0: RViz draws them with the latest transform, on sim time or not.
         self._markers.publish(conversions.markers(
-            self.get_clock().now().to_msg(), model, position, rotation, e_r,
+            Time().to_msg(), model, position, rotation, e_r,
             grasp_points, result, paths))
 
 
