@@ -10,7 +10,7 @@ grasp_controller:
     desired_force_max: 60.0        # 8-bit: upper clamp of g_d (an impact's peak at touch
                                    # gives a g_d the pads cannot reach without rolling)
     force_window: 0.2              # s: the force feedback is max(g_sa) over this window
-    force_tolerance: 10.0          # 8-bit: |g_d - g_sa| that counts as settled
+    force_tolerance: 10.0          # 8-bit: shortfall g_d - g_sa that counts as settled
     force_settle_time: 0.2         # s: every finger within tolerance this long -> HOLD
     grasp_timeout: 3.0             # s: longest GRASP phase
     lost_debounce: 0.3             # s: in HOLD, no finger in contact this long -> object lost
@@ -27,7 +27,8 @@ grasp_controller:
                                    # limits, theta0 motors (thumb opposition) kept
     force_pid:                     # error g_d - g_sa (8-bit) -> offset along the closing direction
       kp: 0.0                      # rad per unit (the simulated g_sa is too noisy for it)
-      ki: 0.02                     # rad per unit per s
+      ki: 0.015                    # rad per unit per s; at 0.02 a contact a period late set
+                                   # the pads chattering on and off the object
       kd: 0.0                      # rad s per unit
       output_min: -0.3             # rad
       output_max: 0.3              # rad

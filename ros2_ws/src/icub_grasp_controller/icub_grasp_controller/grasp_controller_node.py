@@ -3,9 +3,10 @@
 Reads /hand/contacts and /hand/motor_states, publishes /hand/position_commands at
 publish_rate_hz of the node clock (sim time in demos and tests) from the first
 motor state on, whatever the phase, so that a lock-stepped simulator keeps
-advancing. In TOUCH, GRASP and HOLD a period's command waits (at most sync_wait
-wall s) for the contact state of the previous period, so that a lock-stepped
-simulator cannot run ahead of a lagging evaluator. Every phase change and event
+advancing. In TOUCH and GRASP a period's command waits (at most sync_wait wall s)
+for the contact state of the same period, so that a lock-stepped simulator cannot
+run ahead of a lagging evaluator; HOLD keeps its set-points and judges a loss over
+lost_debounce, so its commands do not wait. Every phase change and event
 is logged and published, latched, on ~/status as "<PHASE>: <cause>"; that is
 where a failure without an active goal (object lost or stale sensors during
 HOLD) is reported, and the next ~/open answer repeats it. A wall-clock guard
@@ -41,8 +42,10 @@ from icub_grasp_controller.state_machine import ContactReading, ControllerConfig
 
 # Period (wall s) of the execute loop's feedback and of the wall-clock guard.
 _WALL_PERIOD = 0.05
-# Phases that act on /hand/contacts: commands wait for them (see _on_tick).
+# Phases that act on /hand/contacts (guarded against a stale stream), and those of
+# them whose commands wait for the period's contact state (see _on_tick).
 _SENSING_PHASES = (Phase.TOUCH, Phase.GRASP, Phase.HOLD)
+_SYNCED_PHASES = (Phase.TOUCH, Phase.GRASP)
 
 _SCALARS = {
     # name: (default, description); every value must be finite and > 0 unless listed below
@@ -54,7 +57,7 @@ _SCALARS = {
     'desired_force_min': (2.0, 'lower clamp of g_d, 8-bit tactile units (>= 0)'),
     'desired_force_max': (60.0, 'upper clamp of g_d, 8-bit tactile units'),
     'force_window': (0.2, 'window of the force feedback max(g_sa), s'),
-    'force_tolerance': (10.0, '|g_d - g_sa| that counts as settled, 8-bit tactile units'),
+    'force_tolerance': (10.0, 'shortfall g_d - g_sa that counts as settled, 8-bit tactile units'),
     'force_settle_time': (0.2, 'time every force must stay within tolerance for HOLD, s'),
     'grasp_timeout': (3.0, 'longest GRASP phase before failing, s'),
     'lost_debounce': (0.3, 'time with no finger in contact that means object lost, s'),
@@ -68,7 +71,7 @@ _SCALARS = {
     'open_timeout': (2.0, 'time after the open set-points are reached: open regardless, s'),
     'open_service_timeout': (10.0, 'longest wait of ~/open for the hand to open, wall s'),
     'force_pid.kp': (0.0, 'force PID proportional gain, rad per 8-bit unit (>= 0)'),
-    'force_pid.ki': (0.02, 'force PID integral gain, rad per 8-bit unit per s (>= 0)'),
+    'force_pid.ki': (0.015, 'force PID integral gain, rad per 8-bit unit per s (>= 0)'),
     'force_pid.kd': (0.0, 'force PID derivative gain, rad s per 8-bit unit (>= 0)'),
     'force_pid.output_min': (-0.3, 'lowest offset along the closing direction from contact, rad'),
     'force_pid.output_max': (0.3, 'highest offset along the closing direction from contact, rad'),
@@ -256,7 +259,7 @@ class GraspControllerNode(Node):
 
     def _on_tick(self) -> None:
         self._tick_wall = time.monotonic()
-        if self._machine.phase in _SENSING_PHASES and not self._contacts_fresh():
+        if self._machine.phase in _SYNCED_PHASES and not self._contacts_fresh():
             # Wait for this period's contact state: the command releases a lock-stepped
             # simulator, so the loop sim -> evaluator -> controller stays in step.
             if self._deferred_since is None:

@@ -86,7 +86,7 @@ class ControllerConfig:
     desired_force_min: float = 2.0      # 8-bit units, clamp of g_d
     desired_force_max: float = 60.0     # 8-bit units
     force_window: float = 0.2           # s, the force loop's feedback is max(g_sa) over it
-    force_tolerance: float = 10.0       # 8-bit units, |g_d - g_sa| that counts as settled
+    force_tolerance: float = 10.0       # 8-bit units, shortfall g_d - g_sa that counts as settled
     force_settle_time: float = 0.2      # s, all fingers within tolerance -> HOLD
     grasp_timeout: float = 3.0          # s, longest GRASP phase
     lost_debounce: float = 0.3          # s, no finger in contact this long -> object lost
@@ -471,11 +471,11 @@ class GraspStateMachine:
             self.set_points[k] = _move_towards(self.set_points[k], target,
                                                self._max_velocity[k] * dt)
             # Settled: in contact (a finger that lost it is not, however small its g_d)
-            # and at g_d within tolerance, or short of it with the PID at its limit
-            # (pressing as far as allowed).
+            # and at least at g_d less the tolerance, or short of it with the PID at its
+            # limit (pressing as far as allowed). Above g_d counts: the thumb opposes
+            # index and middle together and so carries about their sum.
             reading = readings.get(name)
-            reached = abs(error) <= self.config.force_tolerance or \
-                (error > 0.0 and state.pid.saturated_high)
+            reached = error <= self.config.force_tolerance or state.pid.saturated_high
             settled &= reached and reading is not None and reading.in_contact
             errors.append(f'{name} {force:.1f}/{state.desired_force:.1f}'
                           + (' (at its limit)' if state.pid.saturated_high else ''))
@@ -485,8 +485,8 @@ class GraspStateMachine:
             if self._settled_since is None:
                 self._settled_since = t
             if t - self._settled_since >= self.config.force_settle_time:
-                self._transition(t, Phase.HOLD, f'forces within '
-                                 f'{self.config.force_tolerance:g} for '
+                self._transition(t, Phase.HOLD, f'forces at g_d - '
+                                 f'{self.config.force_tolerance:g} or more for '
                                  f'{self.config.force_settle_time:g} s: ' + ', '.join(errors))
                 self._end_goal(True, self._success_message())
                 return

@@ -239,6 +239,28 @@ def test_force_above_lost_force_keeps_holding_without_in_contact():
     assert machine.phase is Phase.HOLD
 
 
+class OpposingThumbPlant(Plant):
+    """Once touched, the thumb opposes index and middle together: the object pressed on
+    it, it reads the sum of their forces, whether it presses on itself or backs off."""
+
+    def readings(self, set_points):
+        fingers = super().readings(set_points)
+        if 'thumb' in self.flexion_at_contact:
+            carried = fingers['index'].tactile_force + fingers['middle'].tactile_force
+            fingers['thumb'] = FingerReading(carried > 0.0, carried, 0.2, 1)
+        return fingers
+
+
+def test_a_thumb_carrying_both_fingers_above_its_g_d_settles():
+    machine, transitions = make_machine(grasp_timeout=2.0)
+    plant = OpposingThumbPlant(CONTACTS)
+    start_planned(machine)
+    run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase in (Phase.HOLD, Phase.STOPPED))
+    assert machine.phase is Phase.HOLD, causes(transitions)
+    forces = machine.filtered_forces()
+    assert forces['thumb'] > machine.config.desired_force_max
+
+
 def test_grasp_timeout_when_the_force_never_settles():
     machine, _ = make_machine(grasp_timeout=1.0, desired_force_min=20.0)
     plant = Plant(CONTACTS, stiffness=0.0, touch_force=5.0)   # force stuck far below g_d
