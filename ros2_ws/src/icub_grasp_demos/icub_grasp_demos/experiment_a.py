@@ -19,7 +19,8 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
     scene_object
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
-from icub_grasp_demos.protocol import experiment_a_trials, mean_point_distance, OFFSET_LEVELS
+from icub_grasp_demos.protocol import experiment_a_trials, hold_fields, mean_point_distance, \
+    OFFSET_LEVELS
 from icub_grasp_demos.report import summarise_trials, table_ii_markdown, write_csv, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
@@ -75,7 +76,6 @@ def run_trials(client: NodeClient, args) -> int:
             distance = mean_point_distance(desired, measured) if outcome.contacts else np.nan
             model_error = (mean_point_distance(predicted, measured)
                            if outcome.contacts and predicted.shape == measured.shape else np.nan)
-            record = outcome.record
             row = {
                 'object': name, 'level': trial.level, 'label': trial.label,
                 'trial': trial.index, 'offset_mm': _mm(trial.offset),
@@ -84,10 +84,7 @@ def run_trials(client: NodeClient, args) -> int:
                 'contact_distance_mm': distance * 1e3,
                 'predicted_to_measured_mm': model_error * 1e3,
                 'measured_contacts_mm': _mm(measured), 'predicted_contacts_mm': _mm(predicted),
-                'max_displacement_mm': record.max_displacement * 1e3 if record else np.nan,
-                'min_rise_mm': record.min_rise * 1e3 if record else np.nan,
-                'hold_s': record.hold_duration if record else 0.0,
-                'fingers_in_contact': ' '.join(record.fingers_in_contact) if record else '',
+                **hold_fields(outcome.record),
                 'execute_wall_s': outcome.execute_time,
             }
             rows.append(row)

@@ -24,6 +24,7 @@ from icub_grasp_demos.hanoi import BLOCK_PRESETS, block_rest_centre, check_place
     check_towers, solve, Towers
 from icub_grasp_demos.node_client import NodeClient, NodeError, run
 from icub_grasp_demos.poses import object_in_palm, Pose, yaw_pose
+from icub_grasp_demos.protocol import hold_fields
 from icub_grasp_demos.report import hanoi_markdown, write_csv, write_json
 
 PEGS = np.array([[0.0, -0.13], [0.0, 0.0], [0.0, 0.13]])   # m, world (x, y) of the points
@@ -32,6 +33,15 @@ PLACE_CLEARANCE = 0.003       # m between a block being placed and its support
 # A carried block farther than this fraction of its height from where it was held is lost.
 DROP_DISTANCE_FRACTION = 0.5
 STRATEGIES = {'planned': ExecuteGrasp.Goal.PLANNED, 'baseline': ExecuteGrasp.Goal.BASELINE}
+# A block lands off its peg by its localisation error plus the difference of the arm's
+# errors at grasping and at placing: up to 3 + 2 x 3 = 9 mm along x with the demo's
+# e_l and e_p, and the grasp may shift it by a few mm more. The tower stands while a
+# block's centre is over the block below (17 mm for the smallest).
+PLACE_TOLERANCE = 0.012       # m
+# k_h of eq. (22) for the blocks, twice the controller's default: the blocks weigh up
+# to 34 g, 2.5 times the 13 g cube, and at k_h 2 the 46 and 52 mm blocks slipped out of
+# the hand when lifted.
+BLOCK_HARDNESS = 4.0          # rad/s
 EXIT_FAILED_MOVE = 2          # exit status: a block dropped, misplaced or out of order
 
 
@@ -48,12 +58,13 @@ def parse_args(argv):
     parser.add_argument('--strategy', choices=list(STRATEGIES), default='planned',
                         help='grasp strategy of the controller')
     parser.add_argument('--seed', type=int, default=7, help='seed of the localisation error')
-    parser.add_argument('--horizontal-tolerance', type=float, default=0.010, help='m')
+    parser.add_argument('--horizontal-tolerance', type=float, default=PLACE_TOLERANCE,
+                        help='m, largest distance of a placed block from its peg')
     parser.add_argument('--vertical-tolerance', type=float, default=0.005, help='m')
     parser.add_argument('--max-tilt', type=float, default=0.17, help='rad')
     parser.add_argument('--snapshot-move', type=int, default=1,
                         help='move of game 1 whose grasp phases are rendered (0: none)')
-    parser.add_argument('--hardness', type=float, default=0.0,
+    parser.add_argument('--hardness', type=float, default=BLOCK_HARDNESS,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
     parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
     return parser.parse_args(argv)
@@ -138,7 +149,7 @@ class HanoiGame:
                'from_cache': plan.from_cache,
                'localisation_error_mm': (error_palm * 1e3).round(2).tolist(),
                'grasp': 'ok' if outcome.judgement.success else f'failed: {outcome.failed_text}',
-               'controller_message': outcome.message,
+               'controller_message': outcome.message, **hold_fields(outcome.record),
                'placement_error_mm': None, 'placed': False, 'problem': ''}
         if not outcome.judgement.success:
             row['problem'] = f'grasp failed ({outcome.failed_text}): {outcome.message}'

@@ -78,6 +78,16 @@ class HoldRecord:
     fingers_in_contact: tuple[str, ...]
 
 
+def hold_fields(record: HoldRecord | None) -> dict:
+    """A hold record as report fields (mm, s); NaN and none when the grasp never lifted."""
+    if record is None:
+        return {'max_displacement_mm': float('nan'), 'min_rise_mm': float('nan'),
+                'hold_s': 0.0, 'fingers_in_contact': ''}
+    return {'max_displacement_mm': record.max_displacement * 1e3,
+            'min_rise_mm': record.min_rise * 1e3, 'hold_s': record.hold_duration,
+            'fingers_in_contact': ' '.join(record.fingers_in_contact)}
+
+
 @dataclass(frozen=True)
 class Judgement:
     """The verdict on one grasp: success and the criteria that failed."""
