@@ -6,7 +6,8 @@ grasp_controller:
     default_touch_timeout: 5.0     # s: touch time-out when the goal gives 0
     contact_settle_time: 0.1       # s: window after a contact over which max g_sa is taken
     min_closing_speed: 0.1         # rad/s: floor of |omega_t| in eq. (22)
-    desired_force_min: 2.0         # 8-bit: lower clamp of g_d (a Hall-only finger keeps its own small g_d)
+    desired_force_min: 35.0        # 8-bit: lower clamp of g_d; a 20 g octagon squeezed at 27.5
+                                   # slipped out at the lift
     desired_force_max: 60.0        # 8-bit: upper clamp of g_d (an impact's peak at touch
                                    # gives a g_d the pads cannot reach without rolling)
     force_window: 0.2              # s: the force feedback is max(g_sa) over this window

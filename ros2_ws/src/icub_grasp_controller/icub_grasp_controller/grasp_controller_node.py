@@ -54,7 +54,7 @@ _SCALARS = {
     'default_touch_timeout': (5.0, 'touch time-out when the goal gives 0, s'),
     'contact_settle_time': (0.1, 'window after a contact over which max g_sa is taken, s'),
     'min_closing_speed': (0.1, 'floor of |omega_t| in eq. (22), rad/s'),
-    'desired_force_min': (2.0, 'lower clamp of g_d, 8-bit tactile units (>= 0)'),
+    'desired_force_min': (35.0, 'lower clamp of g_d, 8-bit tactile units (>= 0)'),
     'desired_force_max': (60.0, 'upper clamp of g_d, 8-bit tactile units'),
     'force_window': (0.2, 'window of the force feedback max(g_sa), s'),
     'force_tolerance': (10.0, 'shortfall g_d - g_sa that counts as settled, 8-bit tactile units'),

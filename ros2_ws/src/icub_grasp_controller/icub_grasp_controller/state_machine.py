@@ -83,7 +83,7 @@ class ControllerConfig:
     default_touch_timeout: float = 5.0  # s
     contact_settle_time: float = 0.1    # s, window of max(g_sa) after a finger's contact
     min_closing_speed: float = 0.1      # rad/s, floor of |omega_t| in eq. (22)
-    desired_force_min: float = 2.0      # 8-bit units, clamp of g_d
+    desired_force_min: float = 35.0     # 8-bit units, clamp of g_d
     desired_force_max: float = 60.0     # 8-bit units
     force_window: float = 0.2           # s, the force loop's feedback is max(g_sa) over it
     force_tolerance: float = 10.0       # 8-bit units, shortfall g_d - g_sa that counts as settled
