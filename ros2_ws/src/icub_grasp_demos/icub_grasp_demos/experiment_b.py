@@ -35,8 +35,9 @@ def parse_args(argv):
     parser.add_argument('--strategies', nargs='+', default=list(STRATEGIES),
                         choices=list(STRATEGIES))
     parser.add_argument('--step', type=float, default=0.001, help='grid spacing, m')
-    parser.add_argument('--extent', type=float, default=2.0,
-                        help='grid half-widths as a multiple of the required PIOPE')
+    parser.add_argument('--extent', type=float, default=3.5,
+                        help='grid half-widths as a multiple of the required PIOPE (the '
+                        "planned cube's region reaches 3 times its PIOPE along x)")
     parser.add_argument('--full-grid', action='store_true',
                         help='test every grid point, not only the connected region')
     parser.add_argument('--hold', type=float, default=2.0, help='hold time, s of sim time')
