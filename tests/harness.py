@@ -73,6 +73,16 @@ class NodeProcess:
         if self.alive():
             self._process.send_signal(signum)
 
+    def wait(self, timeout: float) -> int | None:
+        """Wait up to timeout s for the process to end by itself: its exit code, else None."""
+        if self.returncode is None:
+            try:
+                self._process.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                return None
+            self._ended()
+        return self.returncode
+
     def stop(self) -> int:
         """SIGINT, escalating to SIGTERM and SIGKILL; return the exit code."""
         if self.returncode is not None:
@@ -87,6 +97,9 @@ class NodeProcess:
         else:
             self._process.kill()
             self._process.wait()
+        return self._ended()
+
+    def _ended(self) -> int:
         self.returncode = self._process.returncode
         self._log.close()
         return self.returncode

@@ -5,7 +5,8 @@ import signal
 import threading
 
 from geometry_msgs.msg import Point, Pose, Vector3
-from harness import call_service, send_goal_and_wait, udp_sockets_of, wait_for_message
+from harness import call_service, send_goal_and_wait, SIGTERM_GRACE_S, udp_sockets_of, \
+    wait_for_message
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import (ContactState, FingerContact, ObjectPoses, SceneObject,
                                        TactileArray)
@@ -102,5 +103,7 @@ def test_node_process_opens_no_udp_socket(echo, ros_node):
 
 
 def test_node_exits_zero_on_sigterm(echo):
+    # Waits for the node to end by itself: stop() would add a SIGINT that can land while
+    # the node is already shutting down and kill it outright.
     echo.signal(signal.SIGTERM)
-    assert echo.stop() == 0
+    assert echo.wait(SIGTERM_GRACE_S) == 0
