@@ -29,9 +29,8 @@ def _run_script(script: str, results: pathlib.Path, *args: str) -> subprocess.Co
     return process
 
 
-def _assert_clean_run(process: subprocess.CompletedProcess, results: pathlib.Path,
-                      allowed_codes=(0,)) -> None:
-    assert process.returncode in allowed_codes, process.stderr[-3000:]
+def _assert_clean_run(process: subprocess.CompletedProcess, results: pathlib.Path) -> None:
+    assert process.returncode == 0, process.stderr[-3000:]
     assert 'exited with' not in process.stderr, 'a node did not exit cleanly'
     assert 'did not stop' not in process.stderr
     for name in NODE_LOGS:

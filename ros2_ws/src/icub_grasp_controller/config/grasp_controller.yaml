@@ -12,7 +12,7 @@ grasp_controller:
                                    # gives a g_d the pads cannot reach without rolling)
     force_window: 0.2              # s: the force feedback is max(g_sa) over this window
     force_tolerance: 10.0          # 8-bit: shortfall g_d - g_sa that counts as settled
-    force_settle_time: 0.2         # s: every finger within tolerance this long -> HOLD
+    force_settle_time: 0.2         # s: every finger settled this long -> HOLD
     grasp_timeout: 3.0             # s: longest GRASP phase
     lost_debounce: 0.3             # s: in HOLD, no finger in contact this long -> object lost
     lost_force: 5.0                # 8-bit: a force feedback this high still counts as held

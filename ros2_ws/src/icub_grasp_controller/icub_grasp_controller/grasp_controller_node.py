@@ -58,7 +58,7 @@ _SCALARS = {
     'desired_force_max': (60.0, 'upper clamp of g_d, 8-bit tactile units'),
     'force_window': (0.2, 'window of the force feedback max(g_sa), s'),
     'force_tolerance': (10.0, 'shortfall g_d - g_sa that counts as settled, 8-bit tactile units'),
-    'force_settle_time': (0.2, 'time every force must stay within tolerance for HOLD, s'),
+    'force_settle_time': (0.2, 'time every finger must stay settled for HOLD, s'),
     'grasp_timeout': (3.0, 'longest GRASP phase before failing, s'),
     'lost_debounce': (0.3, 'time with no finger in contact that means object lost, s'),
     'lost_force': (5.0, 'force feedback that still counts as holding, 8-bit tactile units'),

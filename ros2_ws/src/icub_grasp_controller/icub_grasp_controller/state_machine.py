@@ -87,7 +87,7 @@ class ControllerConfig:
     desired_force_max: float = 60.0     # 8-bit units
     force_window: float = 0.2           # s, the force loop's feedback is max(g_sa) over it
     force_tolerance: float = 10.0       # 8-bit units, shortfall g_d - g_sa that counts as settled
-    force_settle_time: float = 0.2      # s, all fingers within tolerance -> HOLD
+    force_settle_time: float = 0.2      # s, all fingers settled this long -> HOLD
     grasp_timeout: float = 3.0          # s, longest GRASP phase
     lost_debounce: float = 0.3          # s, no finger in contact this long -> object lost
     lost_force: float = 5.0             # 8-bit units, a force this high still counts as held
