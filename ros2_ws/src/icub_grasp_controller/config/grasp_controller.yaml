@@ -10,6 +10,8 @@ grasp_controller:
                                    # slipped out at the lift
     desired_force_max: 60.0        # 8-bit: upper clamp of g_d (an impact's peak at touch
                                    # gives a g_d the pads cannot reach without rolling)
+    thumb_force_ratio: 2.0         # the thumb's g_d over the fingers': it opposes index and
+                                   # middle together (at 1, both stalled at ~25 of 60)
     force_window: 0.2              # s: the force feedback is max(g_sa) over this window
     force_tolerance: 10.0          # 8-bit: shortfall g_d - g_sa that counts as settled
     force_settle_time: 0.2         # s: every finger settled this long -> HOLD

@@ -56,6 +56,8 @@ _SCALARS = {
     'min_closing_speed': (0.1, 'floor of |omega_t| in eq. (22), rad/s'),
     'desired_force_min': (35.0, 'lower clamp of g_d, 8-bit tactile units (>= 0)'),
     'desired_force_max': (60.0, 'upper clamp of g_d, 8-bit tactile units'),
+    'thumb_force_ratio': (2.0, "the thumb's g_d over the fingers' (it opposes index and "
+                          'middle together)'),
     'force_window': (0.2, 'window of the force feedback max(g_sa), s'),
     'force_tolerance': (10.0, 'shortfall g_d - g_sa that counts as settled, 8-bit tactile units'),
     'force_settle_time': (0.2, 'time every finger must stay settled for HOLD, s'),
@@ -287,7 +289,9 @@ class GraspControllerNode(Node):
         if self._machine.phase not in _SENSING_PHASES:
             return
         timeout = self.get_parameter('stale_wall_timeout').value
-        if now - self._tick_wall > timeout:
+        # Both measured from the goal's start at the earliest: a pause while idle (the
+        # client planning, say) is no fault of the grasp that follows it.
+        if now - max(self._tick_wall, self._goal_wall) > timeout:
             reason = f'node clock stopped for {now - self._tick_wall:.2f} s of wall time'
         elif now - max(self._contacts_wall or -math.inf, self._goal_wall) > timeout:
             reason = f'sensor stream stale: no /hand/contacts for {timeout:g} s of wall time'

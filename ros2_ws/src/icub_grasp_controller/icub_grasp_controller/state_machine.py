@@ -85,6 +85,7 @@ class ControllerConfig:
     min_closing_speed: float = 0.1      # rad/s, floor of |omega_t| in eq. (22)
     desired_force_min: float = 35.0     # 8-bit units, clamp of g_d
     desired_force_max: float = 60.0     # 8-bit units
+    thumb_force_ratio: float = 2.0      # the thumb's g_d over the fingers' (it opposes two)
     force_window: float = 0.2           # s, the force loop's feedback is max(g_sa) over it
     force_tolerance: float = 10.0       # 8-bit units, shortfall g_d - g_sa that counts as settled
     force_settle_time: float = 0.2      # s, all fingers settled this long -> HOLD
@@ -102,7 +103,8 @@ class ControllerConfig:
         """ValueError naming the first bad field."""
         positive = ('default_hardness', 'default_touch_timeout', 'contact_settle_time',
                     'force_window',
-                    'min_closing_speed', 'desired_force_max', 'force_tolerance',
+                    'min_closing_speed', 'desired_force_max', 'thumb_force_ratio',
+                    'force_tolerance',
                     'force_settle_time', 'grasp_timeout', 'lost_debounce', 'lost_force',
                     'contacts_timeout',
                     'approach_speed', 'open_speed', 'open_tolerance', 'open_timeout')
@@ -435,12 +437,15 @@ class GraspStateMachine:
         parts = []
         # Eq. (22) per finger; every finger then squeezes at the largest of them, so that
         # thumb and fingers oppose with balanced forces: a finger that happened to touch
-        # lightly would otherwise give way to the others and let the object roll.
+        # lightly would otherwise give way to the others and let the object roll. The
+        # thumb opposes index and middle together, so it must carry about their sum:
+        # at the fingers' g_d index and middle stalled at their PID limit at ~25 of 60
+        # while the thumb held at 60, and such weak grasps dropped the object.
         desired = max(state.peak_force * self._goal.hardness / state.closing_speed
                       for state in self._fingers.values())
         desired = float(np.clip(desired, cfg.desired_force_min, cfg.desired_force_max))
         for name, state in self._fingers.items():
-            state.desired_force = desired
+            state.desired_force = desired * (cfg.thumb_force_ratio if name == 'thumb' else 1.0)
             state.pid = Pid(cfg.force_pid)
             parts.append(f'{name} g_d {state.desired_force:.1f}')
         self._grasp_start = t
@@ -472,8 +477,8 @@ class GraspStateMachine:
                                                self._max_velocity[k] * dt)
             # Settled: in contact (a finger that lost it is not, however small its g_d)
             # and at least at g_d less the tolerance, or short of it with the PID at its
-            # limit (pressing as far as allowed). Above g_d counts: the thumb opposes
-            # index and middle together and so carries about their sum.
+            # limit (pressing as far as allowed). Above g_d counts: the forces of thumb
+            # and fingers balance only roughly.
             reading = readings.get(name)
             reached = error <= self.config.force_tolerance or state.pid.saturated_high
             settled &= reached and reading is not None and reading.in_contact

@@ -124,7 +124,8 @@ def test_planned_goal_touches_grasps_and_holds():
     run(machine, plant, t, 1.0)
     assert machine.phase is Phase.HOLD
     forces = np.array(machine.forces())
-    assert np.all(np.abs(forces - forces.mean()) < 10.0)
+    desired = np.array([machine._fingers[name].desired_force for name in HAND.finger_names])
+    assert np.all(np.abs(forces - desired) < 10.0)
     kinds = [(s, g) for s, g, _ in causes(transitions) if s != g]
     assert kinds == [('IDLE', 'TOUCH'), ('TOUCH', 'GRASP'), ('GRASP', 'HOLD')]
     touched = [c for s, g, c in causes(transitions) if s == g == 'TOUCH']
@@ -148,11 +149,13 @@ def test_every_finger_squeezes_at_the_largest_desired_force():
     plant = Plant(CONTACTS, touch_force={'thumb': 10.0, 'index': 40.0, 'middle': 20.0})
     start_planned(machine, hardness=0.5)
     run(machine, plant, 0.0, 5.0, stop=lambda m: m.phase is Phase.GRASP)
-    # eq. (22) for the index, the hardest toucher, is the set-point of all three
+    # eq. (22) for the index, the hardest toucher, is the set-point of all three, the
+    # thumb's thumb_force_ratio times it
     expected = 40.0 * 0.5 / math.hypot(1.2, 2.0)
     grasp = [c for s, g, c in causes(transitions) if g == 'GRASP' and s == 'TOUCH'][0]
     for name in HAND.finger_names:
-        assert f'{name} g_d {expected:.1f}' in grasp
+        ratio = machine.config.thumb_force_ratio if name == 'thumb' else 1.0
+        assert f'{name} g_d {expected * ratio:.1f}' in grasp
 
 
 def test_touch_timeout_names_the_fingers_that_never_touched():
@@ -252,13 +255,28 @@ class OpposingThumbPlant(Plant):
 
 
 def test_a_thumb_carrying_both_fingers_above_its_g_d_settles():
-    machine, transitions = make_machine(grasp_timeout=2.0)
+    machine, transitions = make_machine(grasp_timeout=2.0, thumb_force_ratio=1.0)
     plant = OpposingThumbPlant(CONTACTS)
     start_planned(machine)
     run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase in (Phase.HOLD, Phase.STOPPED))
     assert machine.phase is Phase.HOLD, causes(transitions)
     forces = machine.filtered_forces()
     assert forces['thumb'] > machine.config.desired_force_max
+
+
+def test_a_thumb_at_twice_the_fingers_g_d_lets_both_reach_theirs():
+    machine, transitions = make_machine(grasp_timeout=2.0, thumb_force_ratio=2.0)
+    plant = OpposingThumbPlant(CONTACTS)
+    start_planned(machine)
+    run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase in (Phase.HOLD, Phase.STOPPED))
+    assert machine.phase is Phase.HOLD, causes(transitions)
+    hold = [c for s, g, c in causes(transitions) if g == 'HOLD'][0]
+    assert 'at its limit' not in hold
+    forces = machine.filtered_forces()
+    tolerance = machine.config.force_tolerance
+    for name in ('index', 'middle'):
+        assert forces[name] >= machine._fingers[name].desired_force - tolerance
+    assert forces['thumb'] == pytest.approx(forces['index'] + forces['middle'])
 
 
 def test_grasp_timeout_when_the_force_never_settles():

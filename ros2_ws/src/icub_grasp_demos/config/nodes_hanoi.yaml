@@ -7,7 +7,8 @@ hand_sim:
     use_sim_time: true
     real_time_factor: 0.0              # sim s per wall s; 0 = as fast as possible
     lockstep: true                     # one control period per controller command
-    lockstep_timeout_s: 1.0            # s (wall)
+    lockstep_timeout_s: 0.25           # s (wall): a /clock message lost under load (rclpy
+                                       # takes it best-effort) stalls the loop this long
     clock_period_s: 0.02               # s of sim time between /clock messages
     position_error_m: [0.003, 0.002, 0.001]   # m, e_p half-widths (x, y, z), world axes
     base_linear_speed: 0.2             # m/s, stand-in arm

@@ -17,6 +17,7 @@ from icub_grasp_interfaces.msg import SceneObject
 from icub_grasp_planner.conversions import goal_from_preset
 from icub_grasp_planner.objects import ObjectPreset
 from icub_hand_description import load_hand
+from icub_hand_sim.arm_motion import travel_time
 import numpy as np
 
 from icub_grasp_demos.contacts import fingertip_contacts
@@ -139,11 +140,14 @@ class Grasper:
         self.client = client
         self.settings = settings
         self.hand = load_hand()
-        arm = client.parameters('hand_sim', ('base_linear_speed', 'base_angular_speed',
-                                             'position_error_m', 'initial_base_position',
-                                             'initial_base_orientation'))
+        arm = client.parameters('hand_sim', (
+            'base_linear_speed', 'base_angular_speed', 'base_linear_acceleration',
+            'base_angular_acceleration', 'position_error_m', 'initial_base_position',
+            'initial_base_orientation'))
         self.arm_speed = float(arm['base_linear_speed'])              # m/s
         self.arm_turn_speed = float(arm['base_angular_speed'])        # rad/s
+        self.arm_acceleration = float(arm['base_linear_acceleration'])      # m/s^2
+        self.arm_turn_acceleration = float(arm['base_angular_acceleration'])  # rad/s^2
         self.arm_error = float(max(arm['position_error_m']))          # m, largest e_p
         self.initial_palm = Pose.of(arm['initial_base_position'],
                                     arm['initial_base_orientation'])
@@ -190,7 +194,8 @@ class Grasper:
         self.client.command_palm(pose)
         # The arm's error may lengthen the path by up to twice its largest 3D size.
         distance += 2.0 * np.sqrt(3.0) * self.arm_error
-        self.client.sleep(max(distance / self.arm_speed, turn / self.arm_turn_speed)
+        self.client.sleep(max(travel_time(distance, self.arm_speed, self.arm_acceleration),
+                              travel_time(turn, self.arm_turn_speed, self.arm_turn_acceleration))
                           + self.settings.settle_time)
 
     def approach(self, palm_grasp: Pose) -> None:
@@ -219,16 +224,17 @@ class Grasper:
         self.move_palm(lifted)
         if on_phase:
             on_phase('lifted')
-        samples = [s for s in self.client.record_poses(hold_time)
-                   if object_id in s[2] and s[1] is not None]
+        start, recorded = self.client.record_poses(hold_time)
+        samples = [s for s in recorded if object_id in s[2] and s[1] is not None]
         if not samples:
             return HoldRecord(0.0, float('nan'), float('nan'), self.client.fingers_in_contact())
-        stamps = [s[0] for s in samples]
         rises = [s[2][object_id].position[2] - rest_height for s in samples]
         displacement = max_relative_displacement([s[1] for s in samples],
                                                  [s[2][object_id] for s in samples])
-        # The hold lasted from the first to the last sample, plus one sample period.
-        duration = stamps[-1] - stamps[0] + (stamps[1] - stamps[0] if len(stamps) > 1 else 0.0)
+        # The hold lasted from the start of the recording to its last sample: a sample
+        # the transport lost does not shorten it (an object cannot leave the hand and
+        # come back), while every sample that arrived must show it lifted and in place.
+        duration = samples[-1][0] - start
         return HoldRecord(duration, float(min(rises)), displacement,
                           self.client.fingers_in_contact())
 

@@ -23,7 +23,7 @@ from rclpy.action import ActionClient
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data, QoSProfile
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -31,6 +31,7 @@ from icub_grasp_demos.poses import Pose
 
 _POLL_S = 0.005                 # wall s between checks of a wait
 _STAMP_TOLERANCE_S = 1e-6       # sim s: stamps are whole nanoseconds of float times
+STREAM_QUEUE_DEPTH = 50        # samples (1 s at 50 Hz) kept for the client per stream
 SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
 NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
 
@@ -58,12 +59,15 @@ class NodeClient:
         self.palm_command: Pose | None = None
         self.waiting_for = 'the node graph'
         node = self.node
+        # Sensor QoS, but a queue of a second of samples: on a loaded machine the
+        # client may not be scheduled for longer than the default 5 samples last.
+        streams = QoSProfile(depth=STREAM_QUEUE_DEPTH,
+                             reliability=qos_profile_sensor_data.reliability,
+                             durability=qos_profile_sensor_data.durability)
         node.create_subscription(ObjectPoses, '/sim/object_poses', self._on_object_poses,
-                                 qos_profile_sensor_data)
-        node.create_subscription(ContactState, '/hand/contacts', self._on_contacts,
-                                 qos_profile_sensor_data)
-        node.create_subscription(JointState, '/joint_states', self._on_joints,
-                                 qos_profile_sensor_data)
+                                 streams)
+        node.create_subscription(ContactState, '/hand/contacts', self._on_contacts, streams)
+        node.create_subscription(JointState, '/joint_states', self._on_joints, streams)
         self._base_publisher = node.create_publisher(PoseStamped, '/hand/base_pose_command', 10)
         self._set_scene = node.create_client(SetScene, '/sim/set_scene')
         self._snapshot = node.create_client(SaveSnapshot, '/sim/save_snapshot')
@@ -160,23 +164,25 @@ class NodeClient:
         with self._lock:
             return dict(self._joints)
 
-    def record_poses(self, duration: float, wall_timeout: float = 60.0) -> list:
-        """Every (stamp s, palm pose, object poses) over the next duration s of sim time.
+    def record_poses(self, duration: float, wall_timeout: float = 60.0) -> tuple[float, list]:
+        """(start, samples): every (stamp s, palm pose, object poses) over the next duration s.
 
-        Recording ends with the first sample stamped at the end, not with the clock
-        reaching it: /clock runs ahead of the poses of the same instant, so the last
-        sample would otherwise be missed whenever DDS delivers it late.
+        start is the sim time the recording began. Recording ends with the first sample
+        stamped at the end, not with the clock reaching it: /clock runs ahead of the
+        poses of the same instant, so the last sample would otherwise be missed
+        whenever DDS delivers it late.
         """
         with self._lock:
             self._recording = []
-        end = self.now() + duration
+        start = self.now()
+        end = start + duration
         try:
             self._wait(lambda: self._object_stamp >= end - _STAMP_TOLERANCE_S, wall_timeout,
                        f'{duration:.2f} s of /sim/object_poses')
         finally:
             with self._lock:
                 samples, self._recording = self._recording or [], None
-        return samples
+        return start, samples
 
     # Readiness -------------------------------------------------------------------------
 

@@ -37,7 +37,8 @@ class FakeGraph:
         pass
 
     def parameters(self, node, names):
-        values = {'base_linear_speed': 0.2, 'position_error_m': [0.0, 0.0, 0.0],
+        values = {'base_linear_speed': 0.2, 'base_linear_acceleration': 1.0,
+                  'base_angular_acceleration': 5.0, 'position_error_m': [0.0, 0.0, 0.0],
                   'initial_base_position': [0.0, 0.0, 0.15], 'base_angular_speed': 1.0,
                   'initial_base_orientation': [1.0, 0.0, 0.0, 0.0]}
         return {name: values[name] for name in names}
@@ -114,9 +115,10 @@ class FakeGraph:
 
     def record_poses(self, duration, wall_timeout=60.0):
         self.recording = []
+        start = self.time
         self.sleep(duration)
         samples, self.recording = self.recording, None
-        return samples
+        return start, samples
 
     def save_snapshot(self, path, width=640, height=480, camera=''):
         self.snapshots.append(path)

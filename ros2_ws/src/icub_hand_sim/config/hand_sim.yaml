@@ -7,6 +7,8 @@ hand_sim:
     position_error_m: [0.0, 0.0, 0.0]   # m, uniform e_p half-widths added to base commands
     base_linear_speed: 0.1          # m/s, stand-in arm
     base_angular_speed: 1.0         # rad/s
+    base_linear_acceleration: 1.0   # m/s^2: speeds up and brakes smoothly (no jolt)
+    base_angular_acceleration: 5.0  # rad/s^2
     seed: 0
     timestep_s: 0.002               # s, physics step
     tactile_noise_std: 0.5          # 8-bit counts

@@ -49,6 +49,10 @@ PARAMETERS = {
                          'added to every base pose command (e_p)', True),
     'base_linear_speed': (0.1, 'm/s, speed limit of the stand-in arm', True),
     'base_angular_speed': (1.0, 'rad/s, angular speed limit of the stand-in arm', True),
+    'base_linear_acceleration': (1.0, 'm/s^2, acceleration limit of the stand-in arm '
+                                 '(trapezoidal speed profile)', True),
+    'base_angular_acceleration': (5.0, 'rad/s^2, angular acceleration limit of the '
+                                  'stand-in arm', True),
     'seed': (0, 'seed of the tactile noise and of the position error (reset re-seeds)', False),
     'timestep_s': (0.002, 's, MuJoCo physics timestep', False),
     'tactile_noise_std': (0.5, '8-bit counts, Gaussian noise of every taxel', False),
@@ -66,7 +70,8 @@ def _check_parameter(name: str, value) -> str | None:
     """The reason a parameter value is invalid, or None when it is valid."""
     if name in ('real_time_factor', 'clock_period_s') and not value >= 0.0:
         return f'{name} must be >= 0, got {value}'
-    if name in ('lockstep_timeout_s', 'base_linear_speed', 'base_angular_speed', 'timestep_s',
+    if name in ('lockstep_timeout_s', 'base_linear_speed', 'base_angular_speed',
+                'base_linear_acceleration', 'base_angular_acceleration', 'timestep_s',
                 'tactile_full_scale_force_n') and not value > 0.0:
         return f'{name} must be > 0, got {value}'
     if name == 'tactile_noise_std' and not value >= 0.0:
@@ -115,6 +120,8 @@ class HandSimNode(Node):
             tactile_full_scale_force=values['tactile_full_scale_force_n'],
             base_linear_speed=values['base_linear_speed'],
             base_angular_speed=values['base_angular_speed'],
+            base_linear_acceleration=values['base_linear_acceleration'],
+            base_angular_acceleration=values['base_angular_acceleration'],
             position_error=tuple(values['position_error_m']),
             initial_base_position=tuple(values['initial_base_position']),
             initial_base_quat_xyzw=tuple(values['initial_base_orientation']))
@@ -169,7 +176,9 @@ class HandSimNode(Node):
             self.sim.config = dataclasses.replace(
                 self.sim.config, position_error=tuple(self._live['position_error_m']),
                 base_linear_speed=self._live['base_linear_speed'],
-                base_angular_speed=self._live['base_angular_speed'])
+                base_angular_speed=self._live['base_angular_speed'],
+                base_linear_acceleration=self._live['base_linear_acceleration'],
+                base_angular_acceleration=self._live['base_angular_acceleration'])
         return SetParametersResult(successful=True)
 
     # Commands and services -------------------------------------------------------------

@@ -31,6 +31,7 @@ if not os.environ.get('DISPLAY'):
     os.environ.setdefault('MUJOCO_GL', 'egl')
 import mujoco  # noqa: E402
 
+from icub_hand_sim.arm_motion import next_speed  # noqa: E402
 from icub_hand_sim.mjcf import (  # noqa: E402
     BASE_BODY, compile_scene, ModelOptions, OVERVIEW_CAMERA, TARGET_BODY)
 from icub_hand_sim.scene import SceneObjectSpec  # noqa: E402
@@ -51,6 +52,8 @@ class SimConfig:
     tactile_full_scale_force: float = 1.0     # N on one taxel that reads 255
     base_linear_speed: float = 0.10           # m/s, stand-in arm
     base_angular_speed: float = 1.0           # rad/s
+    base_linear_acceleration: float = 1.0     # m/s^2, stand-in arm (arm_motion)
+    base_angular_acceleration: float = 5.0    # rad/s^2
     position_error: tuple = (0.0, 0.0, 0.0)   # m, half-widths of the uniform e_p per axis
     initial_base_position: tuple = (0.0, 0.0, 0.15)    # m, world
     initial_base_quat_xyzw: tuple = (1.0, 0.0, 0.0, 0.0)  # palm facing down
@@ -63,7 +66,8 @@ class SimConfig:
                 or abs(steps - round(steps)) > 1e-6:
             raise ValueError(f'control_period ({self.control_period} s) must be a positive '
                              f'multiple of the timestep ({self.model.timestep} s)')
-        for name in ('base_linear_speed', 'base_angular_speed'):
+        for name in ('base_linear_speed', 'base_angular_speed', 'base_linear_acceleration',
+                     'base_angular_acceleration'):
             if not np.isfinite(getattr(self, name)) or getattr(self, name) <= 0.0:
                 raise ValueError(f'{name} must be > 0, got {getattr(self, name)}')
         error = np.asarray(self.position_error, dtype=float)
@@ -162,6 +166,8 @@ class HandSimulator:
         self._pad_geoms = np.array([model.geom(f'{name}_link3').id
                                     for name in self.hand.finger_names])
         self._pad_bodies = model.geom_bodyid[self._pad_geoms]
+        self._pad_of_geom = np.full(model.ngeom, -1)     # finger index of a pad geom, else -1
+        self._pad_of_geom[self._pad_geoms] = np.arange(len(self._pad_geoms))
         self.reset()
 
     def set_objects(self, objects) -> None:
@@ -192,6 +198,8 @@ class HandSimulator:
         self._base_target_position = self.data.mocap_pos[self._mocap].copy()
         self._base_target_quat = self.data.mocap_quat[self._mocap].copy()
         self._base_moving = False
+        self._base_speed = 0.0          # m/s along the path to the target
+        self._base_turn_speed = 0.0     # rad/s
         mujoco.mj_forward(self.model, self.data)
         self._taxel_forces = self._pad_taxel_forces()
         self._tactile = self.tactile_model.read(self._taxel_forces)
@@ -238,21 +246,33 @@ class HandSimulator:
         self._setpoints_moving = not np.array_equal(self._setpoints, self._targets)
 
     def _advance_base(self, dt: float) -> None:
+        """Move the mocap wrist one step along the trapezoidal profile (arm_motion)."""
+        config = self.config
         pos = self.data.mocap_pos[self._mocap]
         offset = self._base_target_position - pos
-        distance = np.linalg.norm(offset)
-        max_step = self.config.base_linear_speed * dt
-        pos += offset if distance <= max_step else offset * (max_step / distance)
+        distance = float(np.linalg.norm(offset))
+        self._base_speed = next_speed(self._base_speed, distance, config.base_linear_speed,
+                                      config.base_linear_acceleration, dt)
+        step = self._base_speed * dt
+        arrived = distance <= step
+        pos += offset if arrived else offset * (step / distance)
+        if arrived:
+            self._base_speed = 0.0
         quat = self.data.mocap_quat[self._mocap]
         difference = np.zeros(3)
         mujoco.mju_subQuat(difference, self._base_target_quat, quat)
-        angle = np.linalg.norm(difference)
-        max_turn = self.config.base_angular_speed * dt
-        if angle <= max_turn:
+        angle = float(np.linalg.norm(difference))
+        self._base_turn_speed = next_speed(self._base_turn_speed, angle,
+                                           config.base_angular_speed,
+                                           config.base_angular_acceleration, dt)
+        turn = self._base_turn_speed * dt
+        turned = angle <= turn
+        if turned:
             quat[:] = self._base_target_quat
+            self._base_turn_speed = 0.0
         else:
-            mujoco.mju_quatIntegrate(quat, difference / angle, max_turn)
-        self._base_moving = distance > max_step or angle > max_turn
+            mujoco.mju_quatIntegrate(quat, difference / angle, turn)
+        self._base_moving = not (arrived and turned)
 
     def step_control_period(self, motor_targets=None,
                             step_callback: Callable[[float], None] | None = None,
@@ -305,19 +325,21 @@ class HandSimulator:
         contacts = self.data.contact
         geoms = contacts.geom[:count]
         rows = contacts.efc_address[:count]
+        pads = np.maximum(self._pad_of_geom[geoms[:, 0]], self._pad_of_geom[geoms[:, 1]])
+        touching = np.flatnonzero((pads >= 0) & (rows >= 0))
+        if touching.size == 0:
+            return forces
+        fingers = pads[touching]
+        bodies = self._pad_bodies[fingers]
+        # With elliptic cones the first constraint row of a contact is its normal force.
+        normal = self.data.efc_force[rows[touching]]
+        rotations = self.data.xmat[bodies].reshape(-1, 3, 3)
+        local = np.einsum('ni,nij->nj', contacts.pos[touching] - self.data.xpos[bodies],
+                          rotations)
+        distance2 = np.sum((local[:, None, :] - self.hand.fingertip.taxel_positions) ** 2,
+                           axis=-1)
         spread = self.config.model.taxel_spread
-        for finger, (geom, body) in enumerate(zip(self._pad_geoms, self._pad_bodies)):
-            touching = np.flatnonzero(((geoms[:, 0] == geom) | (geoms[:, 1] == geom))
-                                      & (rows >= 0))
-            if touching.size == 0:
-                continue
-            # With elliptic cones the first constraint row of a contact is its normal force.
-            normal = self.data.efc_force[rows[touching]]
-            rotation = self.data.xmat[body].reshape(3, 3)
-            local = (contacts.pos[touching] - self.data.xpos[body]) @ rotation
-            distance2 = np.sum((local[:, None, :] - self.hand.fingertip.taxel_positions) ** 2,
-                               axis=-1)
-            forces[finger] = normal @ np.exp(-distance2 / (2.0 * spread ** 2))
+        np.add.at(forces, fingers, normal[:, None] * np.exp(-distance2 / (2.0 * spread ** 2)))
         return forces
 
     def _divergences(self) -> int:

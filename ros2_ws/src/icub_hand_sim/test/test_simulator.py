@@ -5,6 +5,7 @@ import pytest
 import trimesh
 
 from icub_hand_sim.scene import cube, octagon, SceneObjectSpec, STANDARD_SCENES
+from icub_hand_sim.arm_motion import travel_time
 from icub_hand_sim.simulator import HandSimulator, SimConfig
 
 
@@ -47,18 +48,25 @@ def test_position_command_moves_the_motors(sim):
     np.testing.assert_allclose(sim.motor_positions(), target, atol=0.02)
 
 
-def test_base_moves_at_bounded_speed_to_the_target(hand):
-    sim = HandSimulator(hand, SimConfig(base_linear_speed=0.1))
+def test_base_moves_with_bounded_speed_and_acceleration_to_the_target(hand):
+    sim = HandSimulator(hand, SimConfig(base_linear_speed=0.1, base_linear_acceleration=1.0))
     start, _ = sim.base_pose()
     goal = start + np.array([0.05, 0.0, -0.02])
     assert np.all(sim.set_base_target(goal, (1.0, 0.0, 0.0, 0.0)) == 0.0)
-    for _ in range(5):
+    distance = float(np.linalg.norm(goal - start))
+    positions = [start]
+    for _ in range(int(travel_time(distance, 0.1, 1.0) / 0.02) + 5):
         sim.step_control_period()
-    moved = np.linalg.norm(sim.base_pose()[0] - start)
-    assert moved <= 0.1 * 0.1 + 1e-3
-    for _ in range(50):
-        sim.step_control_period()
-    np.testing.assert_allclose(sim.base_pose()[0], goal, atol=5e-4)
+        positions.append(sim.base_pose()[0])
+    speeds = np.linalg.norm(np.diff(positions, axis=0), axis=1) / 0.02
+    assert speeds.max() <= 0.1 + 2e-3
+    # From rest: the first period covers a * t^2 / 2 = 0.2 mm, not 0.1 m/s * 20 ms = 2 mm.
+    assert speeds[0] * 0.02 < 0.5e-3
+    assert np.all(np.abs(np.diff(speeds)) <= 1.0 * 0.02 + 5e-3)
+    np.testing.assert_allclose(positions[-1], goal, atol=5e-4)
+    # It has arrived by the profile's travel time (plus a period for the weld to follow).
+    arrived = np.flatnonzero(np.linalg.norm(np.array(positions) - goal, axis=1) < 1e-3)[0]
+    assert arrived * 0.02 <= travel_time(distance, 0.1, 1.0) + 0.04
 
 
 def test_base_rotates_at_bounded_speed(hand):
