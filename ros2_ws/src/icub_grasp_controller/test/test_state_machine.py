@@ -254,22 +254,24 @@ class OpposingThumbPlant(Plant):
         return fingers
 
 
-def test_a_thumb_carrying_both_fingers_above_its_g_d_settles():
-    machine, transitions = make_machine(grasp_timeout=2.0, thumb_force_ratio=1.0)
-    plant = OpposingThumbPlant(CONTACTS)
+def grasp_against_an_opposing_thumb(thumb_force_ratio):
+    """Grasp an OpposingThumbPlant until HOLD (asserted); the machine and its transitions."""
+    machine, transitions = make_machine(grasp_timeout=2.0, thumb_force_ratio=thumb_force_ratio)
     start_planned(machine)
-    run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase in (Phase.HOLD, Phase.STOPPED))
+    run(machine, OpposingThumbPlant(CONTACTS), 0.0, 10.0,
+        stop=lambda m: m.phase in (Phase.HOLD, Phase.STOPPED))
     assert machine.phase is Phase.HOLD, causes(transitions)
+    return machine, transitions
+
+
+def test_a_thumb_carrying_both_fingers_above_its_g_d_settles():
+    machine, _ = grasp_against_an_opposing_thumb(thumb_force_ratio=1.0)
     forces = machine.filtered_forces()
     assert forces['thumb'] > machine.config.desired_force_max
 
 
 def test_a_thumb_at_twice_the_fingers_g_d_lets_both_reach_theirs():
-    machine, transitions = make_machine(grasp_timeout=2.0, thumb_force_ratio=2.0)
-    plant = OpposingThumbPlant(CONTACTS)
-    start_planned(machine)
-    run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase in (Phase.HOLD, Phase.STOPPED))
-    assert machine.phase is Phase.HOLD, causes(transitions)
+    machine, transitions = grasp_against_an_opposing_thumb(thumb_force_ratio=2.0)
     hold = [c for s, g, c in causes(transitions) if g == 'HOLD'][0]
     assert 'at its limit' not in hold
     forces = machine.filtered_forces()
