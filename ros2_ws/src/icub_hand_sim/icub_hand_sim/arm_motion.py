@@ -2,9 +2,8 @@
 
 The arm accelerates at a bounded rate up to its speed limit and brakes to stop
 on the target, as the iCub's Cartesian controller moves the wrist smoothly. A
-start or stop at full speed within one physics step would jolt a held object
-with about 50 g. Pure: the simulator steps it, the demos time their moves with
-it.
+start or stop at 0.2 m/s within one 2 ms physics step would jolt a held object
+with 10 g. Pure: the simulator steps it, the demos time their moves with it.
 """
 
 import math

@@ -255,9 +255,11 @@ class HandSimulator:
                                       config.base_linear_acceleration, dt)
         step = self._base_speed * dt
         arrived = distance <= step
-        pos += offset if arrived else offset * (step / distance)
         if arrived:
+            pos += offset
             self._base_speed = 0.0
+        else:
+            pos += offset * (step / distance)
         quat = self.data.mocap_quat[self._mocap]
         difference = np.zeros(3)
         mujoco.mju_subQuat(difference, self._base_target_quat, quat)
