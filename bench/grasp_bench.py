@@ -25,6 +25,7 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 from icub_grasp_demos.local_domain import local_domain
+from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_grasp_planner.conversions import goal_from_preset
@@ -67,12 +68,12 @@ def wait(future, timeout: float):
     return future.result() if done.wait(timeout) else None
 
 
-def execute(client, goal, timeout: float) -> dict:
-    """Run one ExecuteGrasp goal; its timings and outcome."""
-    handle = wait(client.send_goal_async(goal), 10.0)
+def execute(executor, client, goal, timeout: float) -> dict:
+    """Run one ExecuteGrasp goal (requests sent by executor's thread); timings, outcome."""
+    handle = wait(call_on_executor(executor, client.send_goal_async, goal), 10.0)
     if handle is None or not handle.accepted:
         return {'success': False, 'message': 'goal not accepted'}
-    response = wait(handle.get_result_async(), timeout)
+    response = wait(call_on_executor(executor, handle.get_result_async), timeout)
     if response is None:
         return {'success': False, 'message': f'no result within {timeout} s'}
     result = response.result
@@ -126,18 +127,20 @@ def bench_object(node, folder: pathlib.Path, name: str, rtf: float) -> tuple[dic
             failed = {'success': False, 'message': 'the node graph did not come up'}
             return failed, failed, 0.0
         started = time.monotonic()
-        handle = wait(planner.send_goal_async(goal_from_preset(target)), 30.0)
-        plan = wait(handle.get_result_async(), 120.0) if handle and handle.accepted else None
+        handle = wait(call_on_executor(node.executor, planner.send_goal_async,
+                                       goal_from_preset(target)), 30.0)
+        plan = wait(call_on_executor(node.executor, handle.get_result_async), 120.0) \
+            if handle and handle.accepted else None
         planning = time.monotonic() - started
         if plan is None or len(plan.result.trajectory.points) < 2:
             planned = {'success': False, 'message': 'no plan'}
         else:
-            planned = execute(controller, ExecuteGrasp.Goal(
+            planned = execute(node.executor, controller, ExecuteGrasp.Goal(
                 trajectory=plan.result.trajectory, strategy=ExecuteGrasp.Goal.PLANNED), 60.0)
         call(node, Trigger, '/grasp_controller/open', 20.0)
         call(node, Trigger, '/sim/reset', 20.0)
-        baseline = execute(controller, ExecuteGrasp.Goal(strategy=ExecuteGrasp.Goal.BASELINE),
-                           60.0)
+        baseline = execute(node.executor, controller,
+                           ExecuteGrasp.Goal(strategy=ExecuteGrasp.Goal.BASELINE), 60.0)
         call(node, Trigger, '/grasp_controller/open', 20.0)
         return planned, baseline, round(planning, 2)
     finally:

@@ -12,6 +12,10 @@ set -euo pipefail
 
 ICUB_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 READY_TIMEOUT_S="${READY_TIMEOUT_S:-60}"   # s (wall): longest wait for the nodes
+# The client runs at a lower priority: it only watches the lock-stepped loop hand_sim ->
+# contact_evaluator -> grasp_controller (its waits are in sim time), and on 2 cores it
+# would otherwise take CPU from that loop every control period.
+CLIENT_NICENESS="${CLIENT_NICENESS:-15}"
 STOP_GRACE_S=5                             # s per signal, as launch escalates
 NODE_PIDS=()
 NODE_NAMES=()
@@ -140,7 +144,8 @@ nodes_run_client() {
   local executable="$1"
   shift
   local status=0
-  "$ICUB_ROOT/scripts/run" "$ICUB_ROOT/ros2_ws/install/icub_grasp_demos/lib/icub_grasp_demos/$executable" \
+  nice -n "$CLIENT_NICENESS" \
+    "$ICUB_ROOT/scripts/run" "$ICUB_ROOT/ros2_ws/install/icub_grasp_demos/lib/icub_grasp_demos/$executable" \
     --results "$RESULTS_DIR" "$@" &
   CLIENT_PID=$!
   wait "$CLIENT_PID" || status=$?

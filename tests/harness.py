@@ -15,6 +15,7 @@ import threading
 import time
 
 from ament_index_python.packages import get_package_prefix
+from icub_grasp_demos.node_client import call_on_executor
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -249,20 +250,26 @@ class GoalOutcome:
     status: int | None = None
     result: object = None
     goal_handle: object = None
+    executor: object = None             # the client node's, which sends its requests
 
 
 def send_goal(client: ActionClient, goal, timeout: float, feedback=None) -> GoalOutcome:
     """Send a goal and wait until it is accepted or rejected (not for its result)."""
     callback = (lambda msg: feedback(msg.feedback)) if feedback else None
-    goal_handle = _wait_future(client.send_goal_async(goal, feedback_callback=callback), timeout)
+    # Sent by the node's executor thread (call_on_executor); rclpy keeps the node private.
+    executor = client._node.executor
+    goal_handle = _wait_future(
+        call_on_executor(executor, client.send_goal_async, goal, callback), timeout)
     if goal_handle is None:
         raise TimeoutError(f'no answer to the goal within {timeout} s')
-    return GoalOutcome(accepted=goal_handle.accepted, goal_handle=goal_handle)
+    return GoalOutcome(accepted=goal_handle.accepted, goal_handle=goal_handle,
+                       executor=executor)
 
 
 def wait_for_result(outcome: GoalOutcome, timeout: float) -> GoalOutcome:
     """Wait for an accepted goal's result; fills status and result."""
-    response = _wait_future(outcome.goal_handle.get_result_async(), timeout)
+    response = _wait_future(
+        call_on_executor(outcome.executor, outcome.goal_handle.get_result_async), timeout)
     if response is None:
         raise TimeoutError(f'no result within {timeout} s')
     outcome.status, outcome.result = response.status, response.result

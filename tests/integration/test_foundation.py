@@ -3,6 +3,7 @@
 import pathlib
 import signal
 import threading
+import time
 
 from geometry_msgs.msg import Point, Pose, Vector3
 from harness import call_service, send_goal_and_wait, SIGTERM_GRACE_S, udp_sockets_of, \
@@ -10,9 +11,11 @@ from harness import call_service, send_goal_and_wait, SIGTERM_GRACE_S, udp_socke
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import (ContactState, FingerContact, ObjectPoses, SceneObject,
                                        TactileArray)
+from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 import pytest
 from rclpy.action import ActionClient
+from rclpy.task import Future
 from trajectory_msgs.msg import JointTrajectory
 
 ECHO_NODE = pathlib.Path(__file__).parent.parent / 'support' / 'interface_echo_node.py'
@@ -94,6 +97,30 @@ def test_execute_grasp_action_round_trip(echo, ros_node):
     assert outcome.result.message == 'r_index_distal'
     assert outcome.result.final_phase == ExecuteGrasp.Feedback.HOLD
     assert list(outcome.result.forces) == [2.5]
+
+
+def test_call_on_executor_calls_from_the_spinning_thread_and_forwards_the_outcome(ros_node):
+    # An action request sent from the spinning thread cannot be overtaken by its answer.
+    threads = []
+
+    def answer(value):
+        threads.append(threading.current_thread())
+        future = Future()
+        future.set_result(value)
+        return future
+
+    def refuse():
+        raise RuntimeError('refused')
+
+    done = call_on_executor(ros_node.executor, answer, 42)
+    failed = call_on_executor(ros_node.executor, refuse)
+    deadline = time.monotonic() + 5.0
+    while not (done.done() and failed.done()) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert done.result() == 42
+    assert threads and threads[0] is not threading.current_thread()
+    assert isinstance(failed.exception(), RuntimeError)
+    assert str(failed.exception()) == 'refused'
 
 
 def test_node_process_opens_no_udp_socket(echo, ros_node):

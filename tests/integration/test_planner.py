@@ -6,6 +6,7 @@ import threading
 import time
 
 from harness import send_goal_and_wait, wait_for_message
+from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_grasp_planner.conversions import goal_from_preset
 from icub_grasp_planner.objects import preset
@@ -68,7 +69,8 @@ def test_a_second_goal_is_rejected_while_planning_and_cancel_stops_the_first(pla
     # A long plan: a fine PIOPE grid, an octagon.
     goal = goal_from_preset(preset('octagon'), resolution=0.002, seed=3, time_budget=30.0)
     started = threading.Event()
-    sent = client.send_goal_async(goal, feedback_callback=lambda _: started.set())
+    sent = call_on_executor(ros_node.executor, client.send_goal_async, goal,
+                            lambda _: started.set())
     deadline = time.monotonic() + 20.0
     while not sent.done() and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -79,8 +81,8 @@ def test_a_second_goal_is_rejected_while_planning_and_cancel_stops_the_first(pla
     assert not second.accepted
     assert process.wait_for_log('planner busy', timeout=5.0)
     requested = time.monotonic()
-    cancel = handle.cancel_goal_async()
-    result = handle.get_result_async()
+    cancel = call_on_executor(ros_node.executor, handle.cancel_goal_async)
+    result = call_on_executor(ros_node.executor, handle.get_result_async)
     while not result.done() and time.monotonic() < deadline + 10.0:
         time.sleep(0.01)
     assert cancel.done() or result.done()

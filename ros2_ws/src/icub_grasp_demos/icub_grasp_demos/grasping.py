@@ -272,8 +272,10 @@ class Grasper:
     def new_scene(self, objects) -> None:
         """Replace the scene's objects, then end the controller's last grasp.
 
-        The simulator restarts the hand open in the new scene, so the open signal
-        that ends the previous trial's grasp finds the hand open and returns at once.
+        The simulator restarts the hand open at its initial pose, but until the
+        open signal the controller still commands the last grasp's set-points; the
+        open then ramps them back at its open_speed (about 1.2 s of sim time after
+        a grasp), with the fingers clear of the new scene's objects.
         """
         self.client.set_scene(objects)
         self.finish()

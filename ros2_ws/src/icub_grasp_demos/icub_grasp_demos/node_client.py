@@ -24,6 +24,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -40,6 +41,33 @@ class NodeError(RuntimeError):
     """A node did not answer in time or refused a request; the message says which."""
 
 
+def call_on_executor(executor, call, *args) -> Future:
+    """The future that call(*args) returns, with the call made by executor's own thread.
+
+    For ActionClient.send_goal_async, ClientGoalHandle.get_result_async and
+    cancel_goal_async from another thread: rclpy 7.1 files such a request only after
+    sending it, so an answer that the spinning thread takes in between is dropped
+    ("Ignoring unexpected goal response") and its future never completes. Made between
+    two of the executor's callbacks, the call cannot be overtaken by its answer.
+    """
+    forwarded = Future()
+
+    def forward(done: Future) -> None:
+        if done.exception() is not None:
+            forwarded.set_exception(done.exception())
+        else:
+            forwarded.set_result(done.result())
+
+    def send() -> None:
+        try:
+            call(*args).add_done_callback(forward)
+        except Exception as error:  # handed to the waiting thread
+            forwarded.set_exception(error)
+
+    executor.create_task(send)
+    return forwarded
+
+
 def _pose_from_msg(msg) -> Pose:
     p, q = msg.position, msg.orientation
     return Pose.of([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
@@ -54,6 +82,7 @@ class NodeClient:
         self._object_poses: dict[str, Pose] = {}
         self._object_stamp = -1.0
         self._recording: list | None = None
+        self._recording_start = 0.0
         self._contacts: ContactState | None = None
         self._joints: dict[str, float] = {}
         self.palm_command: Pose | None = None
@@ -103,7 +132,7 @@ class NodeClient:
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         with self._lock:
             self._object_poses, self._object_stamp = poses, stamp
-            if self._recording is not None:
+            if self._recording is not None and stamp >= self._recording_start:
                 self._recording.append((stamp, poses.get(ObjectPoses.PALM_ID), poses))
 
     def _on_contacts(self, msg: ContactState) -> None:
@@ -167,14 +196,16 @@ class NodeClient:
     def record_poses(self, duration: float, wall_timeout: float = 60.0) -> tuple[float, list]:
         """(start, samples): every (stamp s, palm pose, object poses) over the next duration s.
 
-        start is the sim time the recording began. Recording ends with the first sample
+        start is the sim time the recording began; samples stamped before it, still
+        queued when it began, are left out (a lagging client would otherwise record
+        the lift as part of the hold). Recording ends with the first sample
         stamped at the end, not with the clock reaching it: /clock runs ahead of the
         poses of the same instant, so the last sample would otherwise be missed
         whenever DDS delivers it late.
         """
-        with self._lock:
-            self._recording = []
         start = self.now()
+        with self._lock:
+            self._recording, self._recording_start = [], start - _STAMP_TOLERANCE_S
         end = start + duration
         try:
             self._wait(lambda: self._object_stamp >= end - _STAMP_TOLERANCE_S, wall_timeout,
@@ -292,16 +323,16 @@ class NodeClient:
     def _run_goal(self, client, goal, wall_timeout: float, name: str):
         if not client.wait_for_server(timeout_sec=min(wall_timeout, 10.0)):
             raise NodeError(f'action server {name} is not available')
-        sent = client.send_goal_async(goal)
+        sent = call_on_executor(self._executor, client.send_goal_async, goal)
         self._wait(sent.done, 10.0, f'{name} to accept the goal')
         handle = sent.result()
         if not handle.accepted:
             raise NodeError(f'{name} rejected the goal (see its log)')
-        result = handle.get_result_async()
+        result = call_on_executor(self._executor, handle.get_result_async)
         try:
             self._wait(result.done, wall_timeout, f'the result of {name}')
         except NodeError:
-            handle.cancel_goal_async()
+            call_on_executor(self._executor, handle.cancel_goal_async)
             raise
         return result.result().result
 

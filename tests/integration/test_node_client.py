@@ -1,0 +1,60 @@
+"""The demos' NodeClient against the test's node, which stands in for hand_sim's streams."""
+
+import threading
+import time
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose
+from icub_grasp_demos.node_client import NodeClient
+from icub_grasp_interfaces.msg import ObjectPoses
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+
+
+def _stamp(seconds: float) -> Time:
+    nanoseconds = round(seconds * 1e9)
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def _poses(seconds: float) -> ObjectPoses:
+    msg = ObjectPoses(object_ids=[ObjectPoses.PALM_ID, 'cube'], poses=[Pose(), Pose()])
+    msg.poses[0].orientation.w = msg.poses[1].orientation.w = 1.0
+    msg.header.stamp = _stamp(seconds)
+    return msg
+
+
+def _wait_until(condition, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return condition()
+
+
+def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
+    # A client that lags behind its pose stream still finds the lift's last samples queued
+    # when the hold's recording begins: they must not count as part of the hold.
+    clock = ros_node.create_publisher(Clock, '/clock', 10)
+    poses = ros_node.create_publisher(ObjectPoses, '/sim/object_poses', qos_profile_sensor_data)
+    client = NodeClient('test_recording_client')
+    try:
+        assert _wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
+
+        def clock_at_5_s() -> bool:
+            clock.publish(Clock(clock=_stamp(5.0)))
+            return client.now() == 5.0
+
+        assert _wait_until(clock_at_5_s, 10.0)
+        recorded = []
+        recording = threading.Thread(target=lambda: recorded.append(client.record_poses(0.04)))
+        recording.start()
+        assert _wait_until(lambda: client._recording is not None, 5.0)
+        for seconds in (4.98, 5.0, 5.02, 5.04):
+            poses.publish(_poses(seconds))
+        recording.join(timeout=10.0)
+    finally:
+        client.close()
+    assert recorded, 'record_poses did not end with the sample stamped at its end'
+    start, samples = recorded[0]
+    assert start == 5.0
+    assert [round(stamp, 3) for stamp, _, _ in samples] == [5.0, 5.02, 5.04]
+    assert all(palm is not None and 'cube' in objects for _, palm, objects in samples)
