@@ -203,8 +203,8 @@ class NodeClient:
         poses of the same instant, so the last sample would otherwise be missed
         whenever DDS delivers it late.
         """
-        start = self.now()
         with self._lock:
+            start = self.now()
             self._recording, self._recording_start = [], start - _STAMP_TOLERANCE_S
         end = start + duration
         try:
