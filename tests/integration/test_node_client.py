@@ -3,23 +3,18 @@
 import threading
 import time
 
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose
 from icub_grasp_demos.node_client import NodeClient
 from icub_grasp_interfaces.msg import ObjectPoses
+from icub_hand_sim.conversions import stamp
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
-
-
-def _stamp(seconds: float) -> Time:
-    nanoseconds = round(seconds * 1e9)
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
 def _poses(seconds: float) -> ObjectPoses:
     msg = ObjectPoses(object_ids=[ObjectPoses.PALM_ID, 'cube'], poses=[Pose(), Pose()])
     msg.poses[0].orientation.w = msg.poses[1].orientation.w = 1.0
-    msg.header.stamp = _stamp(seconds)
+    msg.header.stamp = stamp(seconds)
     return msg
 
 
@@ -40,7 +35,7 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
         assert _wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
 
         def clock_at_5_s() -> bool:
-            clock.publish(Clock(clock=_stamp(5.0)))
+            clock.publish(Clock(clock=stamp(5.0)))
             return client.now() == 5.0
 
         assert _wait_until(clock_at_5_s, 10.0)
@@ -56,5 +51,5 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
     assert recorded, 'record_poses did not end with the sample stamped at its end'
     start, samples = recorded[0]
     assert start == 5.0
-    assert [round(stamp, 3) for stamp, _, _ in samples] == [5.0, 5.02, 5.04]
+    assert [round(sample_stamp, 3) for sample_stamp, _, _ in samples] == [5.0, 5.02, 5.04]
     assert all(palm is not None and 'cube' in objects for _, palm, objects in samples)

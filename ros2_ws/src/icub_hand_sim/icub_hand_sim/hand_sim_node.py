@@ -64,14 +64,16 @@ PARAMETERS = {
     'initial_scene': ('scene', 'standard scene at start: ' + ', '.join(STANDARD_SCENES), False),
     'viewer': (False, 'open the MuJoCo viewer (only where DISPLAY is set)', False),
 }
+# The stand-in arm's limits: SimConfig fields of the same names, live.
+_ARM_LIMITS = ('base_linear_speed', 'base_angular_speed', 'base_linear_acceleration',
+               'base_angular_acceleration')
 
 
 def _check_parameter(name: str, value) -> str | None:
     """The reason a parameter value is invalid, or None when it is valid."""
     if name in ('real_time_factor', 'clock_period_s') and not value >= 0.0:
         return f'{name} must be >= 0, got {value}'
-    if name in ('lockstep_timeout_s', 'base_linear_speed', 'base_angular_speed',
-                'base_linear_acceleration', 'base_angular_acceleration', 'timestep_s',
+    if name in ('lockstep_timeout_s', *_ARM_LIMITS, 'timestep_s',
                 'tactile_full_scale_force_n') and not value > 0.0:
         return f'{name} must be > 0, got {value}'
     if name == 'tactile_noise_std' and not value >= 0.0:
@@ -118,10 +120,7 @@ class HandSimNode(Node):
             model=ModelOptions(timestep=values['timestep_s']),
             seed=values['seed'], tactile_noise_std=values['tactile_noise_std'],
             tactile_full_scale_force=values['tactile_full_scale_force_n'],
-            base_linear_speed=values['base_linear_speed'],
-            base_angular_speed=values['base_angular_speed'],
-            base_linear_acceleration=values['base_linear_acceleration'],
-            base_angular_acceleration=values['base_angular_acceleration'],
+            **{name: values[name] for name in _ARM_LIMITS},
             position_error=tuple(values['position_error_m']),
             initial_base_position=tuple(values['initial_base_position']),
             initial_base_quat_xyzw=tuple(values['initial_base_orientation']))
@@ -175,10 +174,7 @@ class HandSimNode(Node):
         with self._lock:
             self.sim.config = dataclasses.replace(
                 self.sim.config, position_error=tuple(self._live['position_error_m']),
-                base_linear_speed=self._live['base_linear_speed'],
-                base_angular_speed=self._live['base_angular_speed'],
-                base_linear_acceleration=self._live['base_linear_acceleration'],
-                base_angular_acceleration=self._live['base_angular_acceleration'])
+                **{name: self._live[name] for name in _ARM_LIMITS})
         return SetParametersResult(successful=True)
 
     # Commands and services -------------------------------------------------------------

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from icub_hand_sim.scene import cube, octagon, SceneObjectSpec, STANDARD_SCENES
 from icub_hand_sim.arm_motion import travel_time
+from icub_hand_sim.scene import cube, octagon, SceneObjectSpec, STANDARD_SCENES
 from icub_hand_sim.simulator import HandSimulator, SimConfig
 
 
