@@ -1,17 +1,19 @@
 """The planner node across processes: a cube plan succeeds, bad goals are rejected,
-identical goals come from the cache, a busy planner rejects a second goal, and
-cancel stops a plan."""
+identical goals come from the cache, a busy planner rejects a second goal, cancel
+stops a plan, and unusable parameter values are refused with a reason."""
 
 import threading
 import time
 
-from harness import send_goal_and_wait, wait_for_message
+from harness import call_service, send_goal_and_wait, wait_for_message
 from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_grasp_planner.conversions import goal_from_preset
 from icub_grasp_planner.objects import preset
 import pytest
+from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from visualization_msgs.msg import MarkerArray
 
@@ -88,3 +90,26 @@ def test_a_second_goal_is_rejected_while_planning_and_cancel_stops_the_first(pla
     assert cancel.done() or result.done()
     assert result.result().result.error_code == PlanGrasp.Result.CANCELED
     print(f'cancel took {time.monotonic() - requested:.3f} s')
+
+
+PARAMETER_CASES = [
+    ('margin_scale', 3.5, True, ''),
+    ('margin_weight', 3.0, True, ''),
+    ('margin_resolution', 0.0, False, 'margin_resolution must be positive'),
+    ('margin_weight', -1.0, False, 'margin_weight must be non-negative'),
+    ('alpha_bounds', [0.07, 0.05], False, 'alpha_bounds must be [low, high]'),
+]
+
+
+def test_parameters_are_validated(planner, ros_node):
+    process, _ = planner
+    client = ros_node.create_client(SetParameters, '/planner/set_parameters')
+    for name, value, accepted, reason in PARAMETER_CASES:
+        request = SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()])
+        response = call_service(ros_node, client, request, timeout=10.0)
+        assert response is not None, name
+        result = response.results[0]
+        assert result.successful == accepted, (name, value, result.reason)
+        assert reason in result.reason, (name, value, result.reason)
+    assert process.alive()

@@ -33,3 +33,11 @@ grasp_controller:
 planner:
   ros__parameters:
     use_sim_time: false
+    # The margin term (beyond the paper's objective): among candidates that grasp the
+    # whole required PIOPE the GA prefers the one that also grasps the table plane
+    # around it, out to 3.5 times the required box; it searches 8 stalled generations
+    # (4 alone). Cube, seed 1: actual PIOPE 741 -> 835 mm^2 (Experiment B), plans take
+    # about 3 s instead of 0.5 s.
+    margin_scale: 3.5
+    margin_weight: 3.0
+    stall_generations: 8

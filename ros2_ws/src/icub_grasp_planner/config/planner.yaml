@@ -20,3 +20,6 @@ planner:
     trajectory_points: 40            # points of the output trajectory
     velocity_scale: 0.5              # share of each motor's max velocity used
     max_acceleration: 5.0            # rad/s^2, of the fastest motor
+    margin_scale: 0.0                # margin box / required PIOPE box (x, y); <= 1 = off (paper)
+    margin_resolution: 0.003         # m, spacing of the margin samples
+    margin_weight: 3.0               # cost factor per share of margin samples missed; 0 = paper

@@ -153,8 +153,12 @@ def pose_of(goal) -> tuple[np.ndarray, np.ndarray]:
                                             pose.orientation.z, pose.orientation.w])
 
 
-def cache_key(goal, resolution: float, seed: int) -> str:
-    """Digest of what a plan depends on: geometry, grasp points, pose, PIOPE, resolution, seed."""
+def cache_key(goal, resolution: float, settings: str) -> str:
+    """Digest of what a plan depends on: the goal's geometry, pose and PIOPE, and more.
+
+    Also the resolution and the planner's settings (the repr of its configuration,
+    seed included): a plan made with other parameters is not reused.
+    """
     parts = [bytes(goal.object_cloud.data),
              np.array([vector(v) for v in goal.object_mesh.vertices]).tobytes(),
              np.array([t.vertex_indices for t in goal.object_mesh.triangles]).tobytes(),
@@ -163,7 +167,8 @@ def cache_key(goal, resolution: float, seed: int) -> str:
              np.concatenate(pose_of(goal)).tobytes(),
              np.concatenate([vector(goal.localisation_uncertainty),
                              vector(goal.position_control_uncertainty),
-                             vector(goal.required_piope), [resolution, seed]]).tobytes()]
+                             vector(goal.required_piope), [resolution]]).tobytes(),
+             settings.encode()]
     return hashlib.sha256(b'\0'.join(parts)).hexdigest()
 
 

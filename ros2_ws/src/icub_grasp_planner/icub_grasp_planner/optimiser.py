@@ -2,11 +2,15 @@
 
 Variables: theta0 of every finger that has one (thumb, index), then alpha (m) and
 beta (rad) of every finger. Objective (eq. 17): the summed distance between the
-simulated contacts and the desired grasp points over all PIOPE samples. Constraint
-(eq. 16): every sample grasps stably, as G = mean over samples of the fraction of
-fingers whose touch is not good, plus the fraction of samples where the palm
-overlaps the object (G <= 0 feasible). The problem is evaluated
-vectorised over the population (``elementwise=False``).
+simulated contacts and the desired grasp points over all PIOPE samples, times
+(1 + margin_weight x the share of margin samples not grasped stably): margin samples
+lie in the table plane around the required box, out to margin_scale times it, so
+that among candidates of similar error the one with the larger actual PIOPE wins (a
+secondary aim beyond the paper's, off by default; the experiments' jobs turn it on).
+Constraint (eq. 16): every sample grasps stably, as G = mean over samples of the
+fraction of fingers whose touch is not good, plus the fraction of samples where the
+palm overlaps the object (G <= 0 feasible). The problem is evaluated vectorised
+over the population (``elementwise=False``).
 """
 
 from dataclasses import dataclass, field
@@ -19,6 +23,7 @@ from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.core.problem import Problem
 from pymoo.operators.mutation.pm import PM
 
+from icub_grasp_planner.piope import margin_offsets
 from icub_grasp_planner.template import first_run, template_motors, trapezoidal_timing
 from icub_grasp_planner.touch_sim import Interrupted, TouchConfig, TouchSimulator
 
@@ -55,6 +60,9 @@ class PlannerConfig:
     trajectory_points: int = 40
     max_acceleration: float = 5.0       # rad/s^2 of the fastest motor
     velocity_scale: float = 0.5         # share of every motor's max_velocity used
+    margin_scale: float = 0.0           # margin box / required box (x, y); <= 1 = no margin
+    margin_resolution: float = 0.003    # m, spacing of the margin samples
+    margin_weight: float = 3.0          # cost factor per share of margin samples not grasped
 
     def __post_init__(self):
         if self.population_size < 2 or self.max_generations < 1:
@@ -65,6 +73,11 @@ class PlannerConfig:
                 raise ValueError(f'{name} must be 0 < low < high, got {(low, high)}')
         if not 0.0 < self.velocity_scale <= 1.0:
             raise ValueError(f'velocity_scale must be in (0, 1], got {self.velocity_scale}')
+        for name in ('margin_scale', 'margin_weight'):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f'{name} must be non-negative, got {getattr(self, name)}')
+        if not (np.isfinite(self.margin_resolution) and self.margin_resolution > 0.0):
+            raise ValueError(f'margin_resolution must be positive, got {self.margin_resolution}')
 
 
 class GraspProblem(Problem):
@@ -76,6 +89,9 @@ class GraspProblem(Problem):
         self.interrupt = interrupt
         self.grasp_points = np.asarray(grasp_points, dtype=float)          # (F, 3)
         self.offsets = np.asarray(offsets, dtype=float)                    # (S, 3)
+        self.margin_offsets = margin_offsets(np.abs(self.offsets).max(axis=0),
+                                             config.margin_scale, config.margin_resolution)
+        self.margin_weight = config.margin_weight
         self.theta0_fingers = [i for i, c in enumerate(simulator.chains)
                                if c.finger.theta0_motor is not None]
         n_fingers = len(simulator.chains)
@@ -104,16 +120,27 @@ class GraspProblem(Problem):
         """The touch-phase outcome of decision vectors x (P, n_var), eq. (12)."""
         return self.simulator.simulate(*self.decode(x), self.offsets, self.interrupt)
 
-    def scores(self, outcome):
-        """Objective (P,) m and constraint (P,) of an outcome, eqs. (16), (17)."""
+    def margin_shortfall(self, x):
+        """Share (P,) of the margin samples that decision vectors x (P, n_var) miss."""
+        if not len(self.margin_offsets):
+            return np.zeros(np.atleast_2d(x).shape[0])
+        outcome = self.simulator.simulate(*self.decode(x), self.margin_offsets, self.interrupt)
+        return 1.0 - outcome.stable.mean(axis=-1)
+
+    def scores(self, outcome, margin_shortfall=0.0):
+        """Objective (P,) m and constraint (P,) of an outcome, eqs. (16), (17).
+
+        margin_shortfall (P,): of margin_shortfall(); 0 leaves the paper's objective.
+        """
         error = np.linalg.norm(outcome.contacts - self.grasp_points, axis=-1)
         error = np.where(np.isfinite(error), error, NO_CONTACT_ERROR)
         failing = 1.0 - outcome.good.mean(axis=-1).mean(axis=-1)
-        return error.sum(axis=(1, 2)), failing + (1.0 - outcome.palm_clear.mean())
+        objective = error.sum(axis=(1, 2)) * (1.0 + self.margin_weight * margin_shortfall)
+        return objective, failing + (1.0 - outcome.palm_clear.mean())
 
     def _evaluate(self, x, out, *args, **kwargs):
         outcome = self.outcome(x)
-        objective, constraint = self.scores(outcome)
+        objective, constraint = self.scores(outcome, self.margin_shortfall(x))
         out['F'] = objective[:, None]
         out['G'] = constraint[:, None]
         out['coverage'] = outcome.stable.mean(axis=-1)
@@ -125,7 +152,7 @@ class Progress:
 
     generation: int
     evaluations: int
-    best_cost: float            # m, summed grasp-point error of the best individual
+    best_cost: float            # m, summed grasp-point error of the best individual, weighted
     best_coverage: float        # fraction of samples it grasps
 
 

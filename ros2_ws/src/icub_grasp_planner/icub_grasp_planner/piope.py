@@ -37,3 +37,20 @@ def sample_offsets(half_widths, resolution: float) -> np.ndarray:
         axes.append(np.linspace(-half, half, count))
     grid = np.meshgrid(*axes, indexing='ij')
     return np.stack([g.ravel() for g in grid], axis=-1)
+
+
+def margin_offsets(half_widths, scale: float, resolution: float) -> np.ndarray:
+    """Object offsets (M, 3) m around the required box +-half_widths (3,) m, at z = 0.
+
+    The grid of sample_offsets over the box +-scale * half_widths in x and y (the
+    table plane, where Experiment B maps the actual PIOPE), without the samples inside
+    the required box; none (0, 3) when scale <= 1.
+    """
+    half_widths = np.asarray(half_widths, dtype=float).reshape(3)
+    if not (np.isfinite(scale) and scale >= 0.0):
+        raise ValueError(f'margin scale must be finite and non-negative, got {scale}')
+    if scale <= 1.0:
+        return np.zeros((0, 3))
+    grid = sample_offsets(half_widths * np.array([scale, scale, 0.0]), resolution)
+    inside = np.all(np.abs(grid) <= half_widths + 1e-12, axis=-1)
+    return grid[~inside]

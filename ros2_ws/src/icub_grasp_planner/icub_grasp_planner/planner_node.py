@@ -8,6 +8,7 @@ it runs; cancel is checked after every generation.
 """
 
 from collections import OrderedDict
+import dataclasses
 import threading
 
 from icub_grasp_interfaces.action import PlanGrasp
@@ -54,6 +55,11 @@ _PARAMETERS = {
     'trajectory_points': (40, 'points of the output trajectory'),
     'velocity_scale': (0.5, 'share of each motor max velocity used, 0-1'),
     'max_acceleration': (5.0, 'acceleration of the fastest motor, rad/s^2'),
+    'margin_scale': (0.0, 'margin box around the required PIOPE (x, y), as a multiple of it; '
+                          "<= 1 = no margin term (the paper's objective)"),
+    'margin_resolution': (0.003, 'spacing of the margin samples, m'),
+    'margin_weight': (3.0, 'cost factor per share of margin samples not grasped, '
+                           "dimensionless; 0 = the paper's objective"),
 }
 
 
@@ -69,6 +75,8 @@ def check_parameter(name, value) -> str | None:
         return f'{name} must be non-negative'
     if name == 'velocity_scale' and not 0.0 < value <= 1.0:
         return 'velocity_scale must be in (0, 1]'
+    if name == 'margin_resolution' and not value > 0.0:
+        return 'margin_resolution must be positive'
     return None
 
 
@@ -123,7 +131,10 @@ class PlannerNode(Node):
             time_budget=goal.time_budget or self._value('time_budget'),
             touch=touch, trajectory_points=self._value('trajectory_points'),
             velocity_scale=self._value('velocity_scale'),
-            max_acceleration=self._value('max_acceleration'))
+            max_acceleration=self._value('max_acceleration'),
+            margin_scale=self._value('margin_scale'),
+            margin_resolution=self._value('margin_resolution'),
+            margin_weight=self._value('margin_weight'))
 
     def goal_callback(self, goal):
         """Reject invalid goals and goals that arrive while a plan runs.
@@ -161,7 +172,9 @@ class PlannerNode(Node):
                              conversions.vector(goal.position_control_uncertainty),
                              conversions.vector(goal.required_piope))
         resolution = goal.sampling_resolution or self._value('sampling_resolution')
-        key = conversions.cache_key(goal, resolution, config.seed)
+        # A successful plan does not depend on the budget (a spent one ends in TIMEOUT).
+        key = conversions.cache_key(goal, resolution,
+                                    repr(dataclasses.replace(config, time_budget=0.0)))
         if key in self._cache:
             self._cache.move_to_end(key)
             goal_handle.succeed()

@@ -6,6 +6,7 @@ import pytest
 from geometry_msgs.msg import Point
 from icub_grasp_planner import conversions
 from icub_grasp_planner.objects import preset
+from icub_grasp_planner.optimiser import PlannerConfig
 from icub_grasp_planner.touch_sim import quaternion_matrix
 from sensor_msgs.msg import PointCloud2, PointField
 
@@ -97,10 +98,13 @@ def test_invalid_goals_name_the_field(change, reason):
 
 def test_cache_key_depends_on_what_the_plan_depends_on():
     first, second = _goal(), _goal()
-    assert conversions.cache_key(first, 0.008, 1) == conversions.cache_key(second, 0.008, 1)
-    assert conversions.cache_key(first, 0.008, 1) != conversions.cache_key(first, 0.008, 2)
+    settings = repr(PlannerConfig())
+    key = conversions.cache_key(first, 0.008, settings)
+    assert key == conversions.cache_key(second, 0.008, settings)
+    assert key != conversions.cache_key(first, 0.008, repr(PlannerConfig(seed=2)))
+    assert key != conversions.cache_key(first, 0.008, repr(PlannerConfig(margin_scale=3.5)))
     second.required_piope.x = 0.001
-    assert conversions.cache_key(first, 0.008, 1) != conversions.cache_key(second, 0.008, 1)
+    assert key != conversions.cache_key(second, 0.008, settings)
 
 
 def test_trajectory_message_keeps_time_monotonic():

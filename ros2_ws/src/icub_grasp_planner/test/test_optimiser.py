@@ -44,6 +44,30 @@ def test_vectorised_problem_matches_element_wise(simulator):
         np.testing.assert_allclose(single['G'][0], out['G'][i], rtol=1e-12)
 
 
+def test_margin_term_widens_the_predicted_piope(simulator):
+    """The margin term (a share of margin samples missed raises the cost) keeps the
+    required PIOPE and grasps more of the plane around it than the paper's objective."""
+    margin = {'margin_scale': 3.5, 'margin_weight': 3.0, 'stall_generations': 8}
+    with_margin = _plan(simulator, max_generations=60, **margin)
+    without = _plan(simulator, max_generations=60, stall_generations=8)
+    assert with_margin.coverage == without.coverage == 1.0
+    problem = GraspProblem(simulator, CUBE.grasp_points, OFFSETS, PlannerConfig(**margin))
+    decision = [np.concatenate([r.theta0[problem.theta0_fingers], r.alpha, r.beta])
+                for r in (with_margin, without)]
+    missed = problem.margin_shortfall(np.array(decision))
+    assert missed[0] < missed[1]
+
+
+def test_no_margin_is_the_papers_objective(simulator):
+    problem = GraspProblem(simulator, CUBE.grasp_points, OFFSETS, PlannerConfig())
+    assert len(problem.margin_offsets) == 0
+    np.testing.assert_array_equal(problem.margin_shortfall(problem.xl[None]), [0.0])
+    outcome = problem.outcome(problem.xl[None])
+    weighted = problem.scores(outcome, np.ones(1))[0]
+    paper = problem.scores(outcome)[0]
+    np.testing.assert_allclose(weighted, (1.0 + problem.margin_weight) * paper)
+
+
 def test_cancel_stops_within_the_first_generation(simulator):
     seen = []
     result = plan(HAND, simulator, CUBE.grasp_points, OFFSETS, PlannerConfig(),
@@ -74,6 +98,8 @@ def test_trajectory_is_in_motor_space_and_within_limits(simulator):
 def test_bad_bounds_are_rejected():
     with pytest.raises(ValueError, match='alpha_bounds'):
         PlannerConfig(alpha_bounds=(0.07, 0.05))
+    with pytest.raises(ValueError, match='margin_resolution'):
+        PlannerConfig(margin_resolution=0.0)
 
 
 def test_cancel_during_the_first_evaluation_returns_no_trajectory(simulator):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from icub_grasp_planner.piope import required_piope, sample_offsets
+from icub_grasp_planner.piope import margin_offsets, required_piope, sample_offsets
 
 
 def test_grid_holds_corners_face_centres_and_centre():
@@ -35,3 +35,18 @@ def test_negative_or_nan_uncertainty_is_rejected(bad):
 def test_bad_resolution_is_rejected():
     with pytest.raises(ValueError, match='resolution'):
         sample_offsets((0.001, 0.001, 0.001), 0.0)
+
+
+def test_margin_samples_surround_the_required_box_in_the_table_plane():
+    half = np.array([0.006, 0.004, 0.005])
+    offsets = margin_offsets(half, 3.0, 0.003)
+    assert offsets.shape[1] == 3 and len(offsets) > 0
+    assert np.all(offsets[:, 2] == 0.0)
+    assert not np.any(np.all(np.abs(offsets) <= half, axis=-1))
+    np.testing.assert_allclose(np.abs(offsets).max(axis=0), (0.018, 0.012, 0.0))
+
+
+def test_no_margin_samples_at_scale_one_or_less():
+    assert margin_offsets((0.006, 0.004, 0.005), 1.0, 0.003).shape == (0, 3)
+    with pytest.raises(ValueError, match='margin scale'):
+        margin_offsets((0.006, 0.004, 0.005), np.nan, 0.003)
