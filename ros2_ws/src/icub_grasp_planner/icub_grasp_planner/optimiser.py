@@ -130,7 +130,7 @@ class GraspProblem(Problem):
     def scores(self, outcome, margin_shortfall=0.0):
         """Objective (P,) m and constraint (P,) of an outcome, eqs. (16), (17).
 
-        margin_shortfall (P,): of margin_shortfall(); 0 leaves the paper's objective.
+        margin_shortfall (P,), from margin_shortfall(): 0 gives the paper's objective.
         """
         error = np.linalg.norm(outcome.contacts - self.grasp_points, axis=-1)
         error = np.where(np.isfinite(error), error, NO_CONTACT_ERROR)
