@@ -16,9 +16,11 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 from icub_grasp_demos.node_client import call_on_executor
+from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 import yaml
 
@@ -240,6 +242,23 @@ def call_service(node: Node, client, request, timeout: float):
         return None
     time.sleep(DISCOVERY_SETTLE_S)
     return _wait_future(client.call_async(request), max(0.0, deadline - time.monotonic()))
+
+
+def assert_parameter_cases(node: Node, node_name: str, cases, timeout: float = 10.0) -> None:
+    """Set each (name, value, accepted, reason) of cases on /node_name, one at a time, and
+    assert it was accepted or refused as given, with reason in the refusal's text."""
+    client = node.create_client(SetParameters, f'/{node_name}/set_parameters')
+    try:
+        for name, value, accepted, reason in cases:
+            request = SetParameters.Request(
+                parameters=[Parameter(name, value=value).to_parameter_msg()])
+            response = call_service(node, client, request, timeout=timeout)
+            assert response is not None, name
+            result = response.results[0]
+            assert result.successful == accepted, (name, value, result.reason)
+            assert reason in result.reason, (name, value, result.reason)
+    finally:
+        node.destroy_client(client)
 
 
 @dataclass

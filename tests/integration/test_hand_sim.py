@@ -5,14 +5,12 @@ import threading
 import time
 
 from geometry_msgs.msg import PoseStamped, Vector3
-from harness import call_service, collect_messages, wait_for_message
+from harness import assert_parameter_cases, call_service, collect_messages, wait_for_message
 from icub_grasp_interfaces.msg import ObjectPoses, SceneObject, TactileArray
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
 import numpy as np
 import pytest
-from rcl_interfaces.srv import SetParameters
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -234,15 +232,7 @@ PARAMETER_CASES = [
 
 
 def test_parameters_are_validated(hand_sim, ros_node):
-    client = ros_node.create_client(SetParameters, '/hand_sim/set_parameters')
-    for name, value, accepted, reason in PARAMETER_CASES:
-        request = SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()])
-        response = call_service(ros_node, client, request, timeout=10.0)
-        assert response is not None, name
-        result = response.results[0]
-        assert result.successful == accepted, (name, value, result.reason)
-        assert reason in result.reason, (name, value, result.reason)
+    assert_parameter_cases(ros_node, 'hand_sim', PARAMETER_CASES)
     assert hand_sim.alive()
 
 

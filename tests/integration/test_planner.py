@@ -5,15 +5,13 @@ stops a plan, and unusable parameter values are refused with a reason."""
 import threading
 import time
 
-from harness import call_service, send_goal_and_wait, wait_for_message
+from harness import assert_parameter_cases, send_goal_and_wait, wait_for_message
 from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_grasp_planner.conversions import goal_from_preset
 from icub_grasp_planner.objects import preset
 import pytest
-from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from visualization_msgs.msg import MarkerArray
 
@@ -103,13 +101,5 @@ PARAMETER_CASES = [
 
 def test_parameters_are_validated(planner, ros_node):
     process, _ = planner
-    client = ros_node.create_client(SetParameters, '/planner/set_parameters')
-    for name, value, accepted, reason in PARAMETER_CASES:
-        request = SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()])
-        response = call_service(ros_node, client, request, timeout=10.0)
-        assert response is not None, name
-        result = response.results[0]
-        assert result.successful == accepted, (name, value, result.reason)
-        assert reason in result.reason, (name, value, result.reason)
+    assert_parameter_cases(ros_node, 'planner', PARAMETER_CASES)
     assert process.alive()
