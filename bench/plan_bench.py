@@ -13,15 +13,15 @@ plan is predicted to grasp stably.
 """
 
 import argparse
-import dataclasses
 import json
 import statistics
 import time
 from pathlib import Path
 
 from icub_grasp_planner.objects import preset
-from icub_grasp_planner.optimiser import plan, PlannerConfig
+from icub_grasp_planner.optimiser import plan
 from icub_grasp_planner.piope import sample_offsets
+from icub_grasp_planner.planner_node import PARAMETERS, planner_config
 from icub_grasp_planner.touch_sim import quaternion_matrix, TouchSimulator
 from icub_hand_description import load_hand
 import numpy as np
@@ -30,11 +30,17 @@ import yaml
 PREDICTED_EXTENT = 5.0        # x the required PIOPE: the grid of the predicted actual PIOPE
 
 
-def planner_overrides(path: Path) -> dict:
-    """The PlannerConfig fields set in the planner section of a node parameters file."""
-    parameters = yaml.safe_load(path.read_text())['planner']['ros__parameters']
-    fields = {f.name for f in dataclasses.fields(PlannerConfig)}
-    return {name: value for name, value in parameters.items() if name in fields}
+def planner_parameters(path: Path | None) -> dict:
+    """The planner node's parameter values: its defaults, then a parameters file's.
+
+    The file's planner section; names the node does not declare are ignored, as by the
+    node.
+    """
+    values = {name: default for name, (default, _) in PARAMETERS.items()}
+    if path is not None:
+        section = yaml.safe_load(path.read_text())['planner']['ros__parameters']
+        values.update({name: value for name, value in section.items() if name in values})
+    return values
 
 
 def predicted_area(simulator, required_piope, result) -> int:
@@ -55,7 +61,7 @@ def main():
     parser.add_argument('--params', type=Path,
                         help='node parameters YAML whose planner section sets the planner')
     args = parser.parse_args()
-    overrides = planner_overrides(args.params) if args.params else {}
+    parameters = planner_parameters(args.params)
     hand = load_hand()
     report, evaluations, busy = {}, 0, 0.0
     for name in ('cube', 'octagon'):
@@ -65,7 +71,7 @@ def main():
                                    quaternion_matrix(item.orientation))
         times, coverage, errors, statuses, areas = [], [], [], [], []
         for seed in range(args.runs):
-            config = PlannerConfig(**{**overrides, 'seed': seed})
+            config = planner_config(parameters, seed=seed)
             result = plan(hand, simulator, item.grasp_points, offsets, config)
             areas.append(predicted_area(simulator, item.required_piope, result))
             times.append(result.planning_time)

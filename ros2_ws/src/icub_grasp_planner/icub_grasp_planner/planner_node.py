@@ -32,7 +32,7 @@ from icub_grasp_planner.touch_sim import quaternion_matrix, TouchConfig, TouchSi
 
 CACHE_SIZE = 64       # successful plans kept for identical goals
 
-_PARAMETERS = {
+PARAMETERS = {
     'population_size': (8, 'GA individuals per generation'),
     'max_generations': (60, 'GA generations at most'),
     'initial_candidates': (512, 'random candidates screened for the first population'),
@@ -71,13 +71,43 @@ def check_parameter(name, value) -> str | None:
     elif name in ('population_size', 'max_generations', 'template_steps',
                   'trajectory_points') and value < 2:
         return f'{name} must be at least 2'
-    elif name in _PARAMETERS and not isinstance(value, (list, tuple)) and not value >= 0:
+    elif name in PARAMETERS and not isinstance(value, (list, tuple)) and not value >= 0:
         return f'{name} must be non-negative'
     if name == 'velocity_scale' and not 0.0 < value <= 1.0:
         return 'velocity_scale must be in (0, 1]'
     if name == 'margin_resolution' and not value > 0.0:
         return 'margin_resolution must be positive'
     return None
+
+
+def planner_config(values: dict, seed: int | None = None, time_budget: float = 0.0
+                   ) -> PlannerConfig:
+    """The PlannerConfig of the node's parameter values, one for every name of PARAMETERS.
+
+    seed None and time_budget 0 take the values' own.
+    """
+    touch = TouchConfig(phi_end=values['phi_end'], steps=values['template_steps'],
+                        normal_angle_limit=values['normal_angle_limit'],
+                        antipodal_friction=values['antipodal_friction'])
+    return PlannerConfig(
+        population_size=values['population_size'],
+        initial_candidates=values['initial_candidates'],
+        mutation_eta=values['mutation_eta'],
+        max_generations=values['max_generations'],
+        stall_generations=values['stall_generations'],
+        stall_tolerance=values['stall_tolerance'],
+        seed=values['seed'] if seed is None else seed,
+        theta0_bounds={'thumb': tuple(values['theta0_thumb_bounds']),
+                       'index': tuple(values['theta0_index_bounds'])},
+        alpha_bounds=tuple(values['alpha_bounds']),
+        beta_bounds=tuple(values['beta_bounds']),
+        time_budget=time_budget or values['time_budget'],
+        touch=touch, trajectory_points=values['trajectory_points'],
+        velocity_scale=values['velocity_scale'],
+        max_acceleration=values['max_acceleration'],
+        margin_scale=values['margin_scale'],
+        margin_resolution=values['margin_resolution'],
+        margin_weight=values['margin_weight'])
 
 
 class PlannerNode(Node):
@@ -87,7 +117,7 @@ class PlannerNode(Node):
         super().__init__('planner')
         self.hand = load_hand()
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        for name, (default, description) in _PARAMETERS.items():
+        for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         self._busy = threading.Lock()
         self._cache = OrderedDict()          # successful plans, least recently used first
@@ -113,28 +143,9 @@ class PlannerNode(Node):
 
     def config(self, goal) -> PlannerConfig:
         """The planner configuration for one goal (its seed and budget override ours)."""
-        touch = TouchConfig(phi_end=self._value('phi_end'), steps=self._value('template_steps'),
-                            normal_angle_limit=self._value('normal_angle_limit'),
-                            antipodal_friction=self._value('antipodal_friction'))
-        return PlannerConfig(
-            population_size=self._value('population_size'),
-            initial_candidates=self._value('initial_candidates'),
-            mutation_eta=self._value('mutation_eta'),
-            max_generations=self._value('max_generations'),
-            stall_generations=self._value('stall_generations'),
-            stall_tolerance=self._value('stall_tolerance'),
-            seed=goal.random_seed if goal.random_seed >= 0 else self._value('seed'),
-            theta0_bounds={'thumb': tuple(self._value('theta0_thumb_bounds')),
-                           'index': tuple(self._value('theta0_index_bounds'))},
-            alpha_bounds=tuple(self._value('alpha_bounds')),
-            beta_bounds=tuple(self._value('beta_bounds')),
-            time_budget=goal.time_budget or self._value('time_budget'),
-            touch=touch, trajectory_points=self._value('trajectory_points'),
-            velocity_scale=self._value('velocity_scale'),
-            max_acceleration=self._value('max_acceleration'),
-            margin_scale=self._value('margin_scale'),
-            margin_resolution=self._value('margin_resolution'),
-            margin_weight=self._value('margin_weight'))
+        values = {name: self._value(name) for name in PARAMETERS}
+        return planner_config(values, seed=goal.random_seed if goal.random_seed >= 0 else None,
+                              time_budget=goal.time_budget)
 
     def goal_callback(self, goal):
         """Reject invalid goals and goals that arrive while a plan runs.
