@@ -11,9 +11,8 @@ from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import (ContactState, FingerContact, ObjectPoses, SceneObject,
                                        TactileArray)
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
-import rclpy
+from icub_node_runner import run_node
 from rclpy.action import ActionServer
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 MESSAGE_TYPES = (TactileArray, FingerContact, ContactState, SceneObject, ObjectPoses)
@@ -67,15 +66,7 @@ class InterfaceEchoNode(Node):
 
 
 def main():
-    rclpy.init()
-    node = InterfaceEchoNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(InterfaceEchoNode)
 
 
 if __name__ == '__main__':

@@ -11,6 +11,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>icub_grasp_interfaces</exec_depend>
   <exec_depend>icub_hand_description</exec_depend>
+  <exec_depend>icub_node_runner</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>icub_grasp_interfaces</exec_depend>
   <exec_depend>icub_hand_description</exec_depend>
+  <exec_depend>icub_node_runner</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>shape_msgs</exec_depend>

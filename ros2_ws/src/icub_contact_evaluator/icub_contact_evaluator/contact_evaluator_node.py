@@ -26,11 +26,12 @@ from icub_contact_evaluator.conversions import (
 from icub_contact_evaluator.filters import IntervalHandling
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_hand_description import load_hand
+from icub_node_runner import run_node
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -238,28 +239,7 @@ class ContactEvaluatorNode(Node):
 
 def main(args=None):
     """Run contact_evaluator_node until SIGINT or SIGTERM."""
-    rclpy.init(args=args)
-    try:
-        node = ContactEvaluatorNode()
-    except (ValueError, ParameterException) as error:
-        print(f'contact_evaluator_node: bad parameter: {error}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(2)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            try:
-                executor.spin_once()
-            except RuntimeError as error:
-                # rclpy now and then fails to convert a taken sample ("Unable to convert
-                # call argument"), seen under load: one bad message must not end the node
-                node.get_logger().error(f'callback failed: {error}', throttle_duration_sec=1.0)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(ContactEvaluatorNode, args)
 
 
 def _record(values: dict, samples: int, timeout: float, args) -> Recording:

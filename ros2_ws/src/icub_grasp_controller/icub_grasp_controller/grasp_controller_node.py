@@ -20,13 +20,13 @@ import time
 from icub_grasp_interfaces.action import ExecuteGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_hand_description import load_hand
+from icub_node_runner import run_node
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
@@ -406,20 +406,4 @@ class GraspControllerNode(Node):
 
 def main(args=None):
     """Run grasp_controller until SIGINT or SIGTERM (exit code 0)."""
-    rclpy.init(args=args)
-    node = GraspControllerNode()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            try:
-                executor.spin_once()
-            except RuntimeError as error:
-                # e.g. a sample rclpy cannot convert, seen from a publisher being destroyed:
-                # one bad message must not end the controller
-                node.get_logger().error(f'callback failed: {error}', throttle_duration_sec=1.0)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(GraspControllerNode, args)

@@ -13,12 +13,12 @@ import threading
 
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_hand_description import load_hand
+from icub_node_runner import run_node
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.time import Time
@@ -236,19 +236,4 @@ class PlannerNode(Node):
 
 def main(args=None):
     """Run the planner node."""
-    rclpy.init(args=args)
-    node = PlannerNode()
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
-        # a worker thread raced the signal's shutdown of the context (RCLError): the
-        # node is ending anyway, and a signal must end it with exit code 0
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(PlannerNode, args, make_executor=lambda: MultiThreadedExecutor(num_threads=4))

@@ -15,9 +15,9 @@ from geometry_msgs.msg import PoseStamped
 from icub_grasp_interfaces.msg import ObjectPoses, TactileArray
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
+from icub_node_runner import run_node
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -354,26 +354,18 @@ class HandSimNode(Node):
             self._viewer.close()
             self._viewer = None
 
-    def shutdown(self) -> None:
-        """Stop the simulation thread."""
+    def destroy_node(self) -> None:
+        """Stop the simulation thread, then destroy the node."""
         self._stop.set()
         self._command_arrived.set()
         self._thread.join(timeout=2.0)
         self._close_viewer()
+        super().destroy_node()
 
 
 def main(args=None):
     """Run hand_sim_node until SIGINT/SIGTERM."""
-    rclpy.init(args=args)
-    node = HandSimNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(HandSimNode, args)
 
 
 if __name__ == '__main__':

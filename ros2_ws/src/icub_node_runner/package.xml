@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>icub_node_runner</name>
+  <version>0.1.0</version>
+  <description>The one main loop of the icub-grasp nodes: spin until SIGINT or SIGTERM, end with exit code 0, never turn a signal into a crash.</description>
+  <maintainer email="maintainers@icub-grasp.example.org">icub-grasp maintainers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <exec_depend>rclpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,50 @@
+"""icub_node_runner.run_node: a stop signal ends a node with exit code 0, never mid-callback."""
+
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+
+from harness import SIGINT_GRACE_S
+import pytest
+
+PROBE = pathlib.Path(__file__).parent.parent / 'support' / 'stop_probe_node.py'
+
+
+@pytest.mark.parametrize('signal_name', ['SIGINT', 'SIGTERM'])
+def test_a_signal_during_a_callback_lets_it_complete_and_ends_with_code_0(
+        launch, signal_name):
+    process = launch.script(PROBE, arguments=['signal-in-callback', signal_name])
+    assert process.wait(timeout=20.0) == 0, process.log_text()
+    log = process.log_text()
+    assert 'callback completed' in log
+    assert log.rstrip().endswith('run_node returned'), log
+    assert 'Traceback' not in log
+
+
+def test_a_runtime_error_in_one_callback_is_logged_and_spinning_goes_on(launch):
+    process = launch.script(PROBE, arguments=['fail-once'])
+    assert process.wait(timeout=20.0) == 0, process.log_text()
+    log = process.log_text()
+    assert 'callback failed: probe callback failure' in log
+    assert 'spinning went on' in log and 'run_node returned' in log
+
+
+def test_sigint_under_a_message_flood_ends_with_code_0(launch):
+    # The failure this guards against: SIGINT landing while rclpy converts a taken message
+    # (then "Unable to convert call argument '0'", exit code 1). Several stops at 1 kHz.
+    for _ in range(4):
+        process = launch.script(PROBE, arguments=['flood'])
+        assert process.wait_for_log('flood received', timeout=20.0), process.log_text()
+        process.signal(signal.SIGINT)
+        assert process.wait(timeout=SIGINT_GRACE_S) == 0, process.log_text()
+        assert 'run_node returned' in process.log_text()
+
+
+def test_a_bad_parameter_ends_with_code_2_and_the_reason(ros_domain):
+    ended = subprocess.run([sys.executable, str(PROBE), 'bad-parameter'], timeout=30.0,
+                           capture_output=True, text=True, env=dict(os.environ))
+    assert ended.returncode == 2, ended.stderr
+    assert 'stop_probe_node.py: bad parameter: probe rejects its parameters' in ended.stderr
+    assert 'Traceback' not in ended.stderr
