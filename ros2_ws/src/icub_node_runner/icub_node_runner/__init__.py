@@ -3,10 +3,12 @@
 rclpy's own signal handler lets Python raise KeyboardInterrupt at whichever bytecode the
 main thread runs when the signal lands. When that is the conversion of a taken message,
 rclpy reports ``RuntimeError: Unable to convert call argument '0' to Python object``
-instead and the node ends with exit code 1 (seen in CI, on a loaded machine). Here a stop
-signal only records the request; the spin loop, which wakes at least every ``poll_s``,
-ends on it, so a signal never interrupts a callback. A second signal of the same kind
-ends the process the default way, should a callback hang.
+instead and the node ends with exit code 1 (seen in CI, on a loaded machine). Here the
+executor spins in a thread of its own, where Python never runs a signal handler, while
+the main thread waits; a stop signal completes a future that ends the spinning, so a
+signal never interrupts a callback. The executor waits without a time-out (with one,
+rclpy creates a timer for every wait, a cost the control loops would pay each period). A
+second signal of the same kind acts the default way, should a callback hang.
 """
 
 import pathlib
@@ -20,16 +22,18 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 BAD_PARAMETER_EXIT_CODE = 2
+JOIN_POLL_S = 1.0   # s: how often the main thread checks that the spinning thread lives
 
 
 class StopRequest:
-    """SIGINT and SIGTERM handlers that record a stop request instead of raising."""
+    """SIGINT and SIGTERM handlers that complete a future instead of raising."""
 
     def __init__(self):
-        self._requested = threading.Event()
+        self.future = Future()
         self._previous = {}
 
     def __enter__(self) -> 'StopRequest':
@@ -42,18 +46,24 @@ class StopRequest:
             signal.signal(signum, handler)
 
     def _record(self, signum, frame) -> None:
-        self._requested.set()
+        if not self.future.done():
+            self.future.set_result(signum)
         signal.signal(signum, self._previous[signum])  # a second one acts the default way
 
-    @property
-    def requested(self) -> bool:
-        """Whether a stop signal arrived."""
-        return self._requested.is_set()
+
+def _spin(executor: Executor, node: Node, stop: Future) -> None:
+    """Spin until stop completes or the context shuts down; log a failed callback."""
+    while not stop.done() and rclpy.ok():
+        try:
+            executor.spin_until_future_complete(stop)
+        except ExternalShutdownException:
+            return
+        except RuntimeError as error:
+            node.get_logger().error(f'callback failed: {error}', throttle_duration_sec=1.0)
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None,
-             make_executor: Callable[[], Executor] = SingleThreadedExecutor,
-             poll_s: float = 0.1) -> None:
+             make_executor: Callable[[], Executor] = SingleThreadedExecutor) -> None:
     """Build the node, spin it until a stop signal or a shutdown, then destroy it.
 
     A ValueError or ParameterException from ``make_node`` (a bad parameter) ends the
@@ -70,16 +80,16 @@ def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None
             sys.exit(BAD_PARAMETER_EXIT_CODE)
         executor = make_executor()
         executor.add_node(node)
+        spinning = threading.Thread(target=_spin, args=(executor, node, stop.future),
+                                    name='spin')
+        spinning.start()
         try:
-            while not stop.requested and rclpy.ok():
-                try:
-                    executor.spin_once(timeout_sec=poll_s)
-                except RuntimeError as error:
-                    node.get_logger().error(f'callback failed: {error}',
-                                            throttle_duration_sec=1.0)
-        except (KeyboardInterrupt, ExternalShutdownException):
+            while spinning.is_alive():
+                spinning.join(JOIN_POLL_S)
+        except KeyboardInterrupt:  # a second SIGINT
             pass
         finally:
-            executor.remove_node(node)
+            executor.shutdown(timeout_sec=0.0)
+            spinning.join(JOIN_POLL_S)
             node.destroy_node()
             rclpy.try_shutdown()
