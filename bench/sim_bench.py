@@ -5,7 +5,13 @@ once at the start and once at the end of a wall-clock window (so that the
 measuring subscriber adds no load in between), stops the node and prints JSON as
 its last line: {"real_time_factor": ..., "steps_per_second": ..., ...}.
 
-Run: scripts/run python bench/sim_bench.py [--seconds 10] [--scene scene_cube]
+With --loop it measures the lock-stepped control loop of Experiments A and B
+instead: hand_sim_node, contact_evaluator_node and grasp_controller_node (idle, its
+50 Hz commands pacing the simulator) on the jobs' parameters
+(icub_grasp_demos/config/nodes_experiments.yaml), and adds each process's CPU time
+per second of sim time and the machine's busy share over the window.
+
+Run: scripts/run python bench/sim_bench.py [--seconds 10] [--scene scene_cube] [--loop]
 """
 
 import argparse
@@ -17,7 +23,7 @@ import subprocess
 import tempfile
 import time
 
-from ament_index_python.packages import get_package_prefix
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
 import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -40,48 +46,116 @@ def first_clock(node, timeout: float) -> tuple[float, float]:
     return received[0]
 
 
+class Processes:
+    """Node processes started with parameter files, their logs in one folder."""
+
+    def __init__(self, folder: pathlib.Path):
+        self.folder = folder
+        self.started: dict[str, subprocess.Popen] = {}
+        self._logs = []
+
+    def start(self, package: str, executable: str, params_files: list) -> None:
+        """Start an installed node executable."""
+        command = [str(pathlib.Path(get_package_prefix(package)) / 'lib' / package / executable),
+                   '--ros-args']
+        for params_file in params_files:
+            command += ['--params-file', str(params_file)]
+        log = open(self.folder / f'{executable}.log', 'wb')
+        self._logs.append(log)
+        self.started[executable] = subprocess.Popen(
+            command, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
+            start_new_session=True)
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU time (user + system, s) each process used so far."""
+        ticks = os.sysconf('SC_CLK_TCK')
+        used = {}
+        for name, process in self.started.items():
+            fields = pathlib.Path(f'/proc/{process.pid}/stat').read_text().rsplit(')', 1)[1]
+            utime, stime = fields.split()[11:13]
+            used[name] = (int(utime) + int(stime)) / ticks
+        return used
+
+    def stop(self) -> dict[str, int]:
+        """SIGINT every process (SIGKILL after 10 s); their exit codes."""
+        codes = {}
+        for name, process in reversed(list(self.started.items())):
+            process.send_signal(signal.SIGINT)
+            try:
+                codes[name] = process.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                codes[name] = process.wait()
+        for log in self._logs:
+            log.close()
+        return codes
+
+
+def machine_busy_ticks() -> tuple[int, int]:
+    """(busy, total) CPU ticks of the whole machine since boot (/proc/stat)."""
+    ticks = [int(value) for value in pathlib.Path('/proc/stat').read_text().split('\n')[0]
+             .split()[1:]]
+    idle = ticks[3] + ticks[4]
+    return sum(ticks) - idle, sum(ticks)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=10.0, help='wall-clock window (s)')
     parser.add_argument('--scene', default='scene_cube', help='standard scene to load')
     parser.add_argument('--clock-period', type=float, default=0.0,
                         help='clock_period_s parameter (s); 0 = /clock every physics step')
+    parser.add_argument('--loop', action='store_true',
+                        help='the lock-stepped loop of the experiments (three nodes)')
     arguments = parser.parse_args()
     timestep = 0.002
     parameters = {'use_sim_time': True, 'real_time_factor': 0.0, 'lockstep': False,
                   'initial_scene': arguments.scene, 'timestep_s': timestep,
                   'clock_period_s': arguments.clock_period}
-    executable = pathlib.Path(get_package_prefix('icub_hand_sim')) / 'lib/icub_hand_sim' \
-        / 'hand_sim_node'
+    if arguments.loop:   # the jobs' file sets the loop's real_time_factor, lockstep, clock
+        parameters = {'use_sim_time': True, 'initial_scene': arguments.scene}
     with tempfile.TemporaryDirectory() as folder:
         params_file = pathlib.Path(folder) / 'params.yaml'
         params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
-        log = open(pathlib.Path(folder) / 'hand_sim.log', 'wb')
-        process = subprocess.Popen([str(executable), '--ros-args', '--params-file',
-                                    str(params_file)], stdout=log, stderr=subprocess.STDOUT,
-                                   env=dict(os.environ), start_new_session=True)
+        processes = Processes(pathlib.Path(folder))
+        if arguments.loop:
+            jobs = pathlib.Path(get_package_share_directory('icub_grasp_demos')) / 'config' \
+                / 'nodes_experiments.yaml'
+            for package, node in (('icub_hand_sim', 'hand_sim'),
+                                  ('icub_contact_evaluator', 'contact_evaluator'),
+                                  ('icub_grasp_controller', 'grasp_controller')):
+                own = pathlib.Path(get_package_share_directory(package)) / 'config' \
+                    / f'{node}.yaml'
+                processes.start(package, f'{node}_node', [own, jobs, params_file])
+        else:
+            processes.start('icub_hand_sim', 'hand_sim_node', [params_file])
         rclpy.init()
         node = rclpy.create_node('sim_bench')
         try:
             first_clock(node, 20.0)            # warm-up: the model is built, streams flow
+            time.sleep(2.0 if arguments.loop else 0.0)   # the loop's nodes are up
             wall0, sim0 = first_clock(node, 5.0)
+            cpu0, busy0 = processes.cpu_seconds(), machine_busy_ticks()
             time.sleep(arguments.seconds)
             wall1, sim1 = first_clock(node, 5.0)
+            cpu1, busy1 = processes.cpu_seconds(), machine_busy_ticks()
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
-            process.send_signal(signal.SIGINT)
-            try:
-                exit_code = process.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                exit_code = process.wait()
-            log.close()
+            exit_codes = processes.stop()
     factor = (sim1 - sim0) / (wall1 - wall0)
-    print(json.dumps({'real_time_factor': round(factor, 2),
-                      'steps_per_second': round(factor / timestep),
-                      'scene': arguments.scene, 'clock_period_s': arguments.clock_period,
-                      'wall_seconds': round(wall1 - wall0, 2), 'exit_code': exit_code}))
+    figures = {'real_time_factor': round(factor, 2),
+               'steps_per_second': round(factor / timestep),
+               'scene': arguments.scene, 'wall_seconds': round(wall1 - wall0, 2)}
+    if arguments.loop:
+        figures['cpu_ms_per_sim_s'] = {name: round(1e3 * (cpu1[name] - cpu0[name])
+                                                   / (sim1 - sim0), 1) for name in cpu1}
+        figures['machine_busy_share'] = round(
+            (busy1[0] - busy0[0]) / max(1, busy1[1] - busy0[1]), 3)
+    else:
+        figures['clock_period_s'] = arguments.clock_period
+    figures['exit_codes'] = exit_codes
+    print(json.dumps(figures))
 
 
 if __name__ == '__main__':
