@@ -18,7 +18,7 @@ experiments: setup
 	scripts/experiment_b.sh
 
 bench: setup
-	@for bench in bench/*.py; do echo "== $$bench"; scripts/run python $$bench || exit 1; done
+	@for bench in bench/*_bench.py; do echo "== $$bench"; scripts/run python $$bench || exit 1; done
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log .venv/.icub_grasp

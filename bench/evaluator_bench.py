@@ -17,7 +17,6 @@ import argparse
 import json
 import os
 import pathlib
-import signal
 import subprocess
 import sys
 import threading
@@ -27,6 +26,7 @@ from ament_index_python.packages import get_package_prefix, get_package_share_di
 from icub_grasp_demos.local_domain import local_domain
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_hand_description import load_hand
+from node_processes import process_tree_cpu_ticks, stop_node
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -37,27 +37,6 @@ from sensor_msgs.msg import JointState
 PACKAGE = 'icub_contact_evaluator'
 ECHO_NODE = pathlib.Path(__file__).parent.parent / 'tests' / 'support' / 'interface_echo_node.py'
 ECHO_IN, ECHO_OUT = '/echo_in/TactileArray', '/echo_out/TactileArray'
-
-
-def process_tree_cpu_ticks(root_pid: int) -> int:
-    """utime + stime (clock ticks) of root_pid and all its descendants."""
-    stats = {}
-    for entry in pathlib.Path('/proc').iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            fields = (entry / 'stat').read_text().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        # After the command name: state, ppid, ..., utime (field 14), stime (15).
-        stats[int(entry.name)] = (int(fields[1]), int(fields[11]) + int(fields[12]))
-    total, frontier = 0, [root_pid]
-    while frontier:
-        pid = frontier.pop()
-        if pid in stats:
-            total += stats[pid][1]
-        frontier += [child for child, (parent, _) in stats.items() if parent == pid]
-    return total
 
 
 class Streams:
@@ -152,12 +131,7 @@ def measure(command: list[str], baseline: bool, options) -> tuple[np.ndarray, fl
         ticks = process_tree_cpu_ticks(process.pid) - ticks
         wall = time.monotonic() - wall
     finally:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        stop_node(process)
         executor.shutdown(timeout_sec=2.0)
         spinner.join(timeout=2.0)
         streams.node.destroy_node()

@@ -17,19 +17,17 @@ import json
 import os
 import pathlib
 import re
-import signal
-import subprocess
 import tempfile
 import threading
 import time
 
-from ament_index_python.packages import get_package_prefix
 from icub_grasp_demos.local_domain import local_domain
 from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_grasp_planner.conversions import goal_from_preset
 from icub_grasp_planner.objects import preset
+from node_processes import start_node, stop_node
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
@@ -44,21 +42,7 @@ def start(folder: pathlib.Path, package: str, executable: str, parameters: dict)
     """A node process with parameters, logging to folder/<executable>.log."""
     params = folder / f'{executable}.yaml'
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
-    log = open(folder / f'{executable}.log', 'ab')
-    path = pathlib.Path(get_package_prefix(package)) / 'lib' / package / executable
-    return subprocess.Popen([str(path), '--ros-args', '--params-file', str(params)],
-                            stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
-                            start_new_session=True)
-
-
-def stop(process) -> int:
-    """SIGINT, then SIGKILL after 10 s; the exit code."""
-    process.send_signal(signal.SIGINT)
-    try:
-        return process.wait(timeout=10.0)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        return process.wait()
+    return start_node(folder, package, executable, [params])
 
 
 def wait(future, timeout: float):
@@ -145,7 +129,7 @@ def bench_object(node, folder: pathlib.Path, name: str, rtf: float) -> tuple[dic
         return planned, baseline, round(planning, 2)
     finally:
         for process in reversed(processes):
-            stop(process)
+            stop_node(process)
 
 
 def main():

@@ -18,12 +18,11 @@ import argparse
 import json
 import os
 import pathlib
-import signal
-import subprocess
 import tempfile
 import time
 
-from ament_index_python.packages import get_package_prefix, get_package_share_directory
+from ament_index_python.packages import get_package_share_directory
+from node_processes import process_tree_cpu_ticks, start_node, stop_node
 import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -46,49 +45,10 @@ def first_clock(node, timeout: float) -> tuple[float, float]:
     return received[0]
 
 
-class Processes:
-    """Node processes started with parameter files, their logs in one folder."""
-
-    def __init__(self, folder: pathlib.Path):
-        self.folder = folder
-        self.started: dict[str, subprocess.Popen] = {}
-        self._logs = []
-
-    def start(self, package: str, executable: str, params_files: list) -> None:
-        """Start an installed node executable."""
-        command = [str(pathlib.Path(get_package_prefix(package)) / 'lib' / package / executable),
-                   '--ros-args']
-        for params_file in params_files:
-            command += ['--params-file', str(params_file)]
-        log = open(self.folder / f'{executable}.log', 'wb')
-        self._logs.append(log)
-        self.started[executable] = subprocess.Popen(
-            command, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
-            start_new_session=True)
-
-    def cpu_seconds(self) -> dict[str, float]:
-        """CPU time (user + system, s) each process used so far."""
-        ticks = os.sysconf('SC_CLK_TCK')
-        used = {}
-        for name, process in self.started.items():
-            fields = pathlib.Path(f'/proc/{process.pid}/stat').read_text().rsplit(')', 1)[1]
-            utime, stime = fields.split()[11:13]
-            used[name] = (int(utime) + int(stime)) / ticks
-        return used
-
-    def stop(self) -> dict[str, int]:
-        """SIGINT every process (SIGKILL after 10 s); their exit codes."""
-        codes = {}
-        for name, process in reversed(list(self.started.items())):
-            process.send_signal(signal.SIGINT)
-            try:
-                codes[name] = process.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                codes[name] = process.wait()
-        for log in self._logs:
-            log.close()
-        return codes
+def cpu_seconds(processes: dict) -> dict[str, float]:
+    """CPU time (user + system, s) each of processes {name: Popen} used so far."""
+    return {name: process_tree_cpu_ticks(process.pid) / os.sysconf('SC_CLK_TCK')
+            for name, process in processes.items()}
 
 
 def machine_busy_ticks() -> tuple[int, int]:
@@ -117,7 +77,7 @@ def main():
     with tempfile.TemporaryDirectory() as folder:
         params_file = pathlib.Path(folder) / 'params.yaml'
         params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
-        processes = Processes(pathlib.Path(folder))
+        nodes = {}
         if arguments.loop:
             jobs = pathlib.Path(get_package_share_directory('icub_grasp_demos')) / 'config' \
                 / 'nodes_experiments.yaml'
@@ -126,23 +86,26 @@ def main():
                                   ('icub_grasp_controller', 'grasp_controller')):
                 own = pathlib.Path(get_package_share_directory(package)) / 'config' \
                     / f'{node}.yaml'
-                processes.start(package, f'{node}_node', [own, jobs, params_file])
+                nodes[f'{node}_node'] = start_node(folder, package, f'{node}_node',
+                                                   [own, jobs, params_file])
         else:
-            processes.start('icub_hand_sim', 'hand_sim_node', [params_file])
+            nodes['hand_sim_node'] = start_node(folder, 'icub_hand_sim', 'hand_sim_node',
+                                                [params_file])
         rclpy.init()
         node = rclpy.create_node('sim_bench')
         try:
             first_clock(node, 20.0)            # warm-up: the model is built, streams flow
             time.sleep(2.0 if arguments.loop else 0.0)   # the loop's nodes are up
             wall0, sim0 = first_clock(node, 5.0)
-            cpu0, busy0 = processes.cpu_seconds(), machine_busy_ticks()
+            cpu0, busy0 = cpu_seconds(nodes), machine_busy_ticks()
             time.sleep(arguments.seconds)
             wall1, sim1 = first_clock(node, 5.0)
-            cpu1, busy1 = processes.cpu_seconds(), machine_busy_ticks()
+            cpu1, busy1 = cpu_seconds(nodes), machine_busy_ticks()
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
-            exit_codes = processes.stop()
+            exit_codes = {name: stop_node(process)
+                          for name, process in reversed(list(nodes.items()))}
     factor = (sim1 - sim0) / (wall1 - wall0)
     figures = {'real_time_factor': round(factor, 2),
                'steps_per_second': round(factor / timestep),
