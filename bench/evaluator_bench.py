@@ -23,10 +23,9 @@ import threading
 import time
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
-from icub_grasp_demos.local_domain import local_domain
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_hand_description import load_hand
-from node_processes import process_tree_cpu_ticks, stop_node
+from node_processes import own_domain, process_tree_cpu_ticks, stop_node
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -158,9 +157,7 @@ def main():
                         help='first time a bare relay of TactileArray (tests/support/'
                         'interface_echo_node.py): the transport floor of this machine')
     options = parser.parse_args()
-    with local_domain() as domain:
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
+    with own_domain():
         if options.baseline:
             latencies_ms, cpu = measure([sys.executable, str(ECHO_NODE)], True, options)
             print(f'evaluator_bench: transport baseline (echo relay): '

@@ -14,20 +14,18 @@ Run: scripts/run python bench/grasp_bench.py [--objects cube octagon] [--rtf 1.0
 
 import argparse
 import json
-import os
 import pathlib
 import re
 import tempfile
 import threading
 import time
 
-from icub_grasp_demos.local_domain import local_domain
 from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_grasp_planner.conversions import goal_from_preset
 from icub_grasp_planner.objects import preset
-from node_processes import start_node, stop_node
+from node_processes import own_domain, start_node, stop_node
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
@@ -137,11 +135,9 @@ def main():
     parser.add_argument('--objects', nargs='+', default=['cube', 'octagon'])
     parser.add_argument('--rtf', type=float, default=1.0, help='simulator real-time factor')
     arguments = parser.parse_args()
-    os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
     report = {'planned': {}, 'baseline': {}, 'planning_wall_s': {}}
     started = time.monotonic()
-    with local_domain() as domain, tempfile.TemporaryDirectory() as folder:
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
+    with own_domain(), tempfile.TemporaryDirectory() as folder:
         rclpy.init()
         node = rclpy.create_node('grasp_bench')
         executor = SingleThreadedExecutor()

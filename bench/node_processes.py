@@ -3,14 +3,25 @@
 Imported by the *_bench.py scripts beside it (run as scripts/run python bench/X_bench.py).
 """
 
+import contextlib
 import os
 import pathlib
 import signal
 import subprocess
 
 from ament_index_python.packages import get_package_prefix
+from icub_grasp_demos.local_domain import local_domain
 
 STOP_TIMEOUT_S = 10.0   # s after SIGINT before SIGKILL
+
+
+@contextlib.contextmanager
+def own_domain():
+    """Reserve a ROS domain id machine-wide and set it (and SHM-only DDS) in os.environ."""
+    os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
+    with local_domain() as domain:
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
+        yield domain
 
 
 def start_node(folder: pathlib.Path, package: str, executable: str,

@@ -22,7 +22,7 @@ import tempfile
 import time
 
 from ament_index_python.packages import get_package_share_directory
-from node_processes import process_tree_cpu_ticks, start_node, stop_node
+from node_processes import own_domain, process_tree_cpu_ticks, start_node, stop_node
 import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -74,7 +74,7 @@ def main():
                   'clock_period_s': arguments.clock_period}
     if arguments.loop:   # the jobs' file sets the loop's real_time_factor, lockstep, clock
         parameters = {'use_sim_time': True, 'initial_scene': arguments.scene}
-    with tempfile.TemporaryDirectory() as folder:
+    with own_domain(), tempfile.TemporaryDirectory() as folder:
         params_file = pathlib.Path(folder) / 'params.yaml'
         params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
         nodes = {}
