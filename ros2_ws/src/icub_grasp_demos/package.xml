@@ -12,6 +12,7 @@
   <exec_depend>icub_hand_description</exec_depend>
   <exec_depend>icub_grasp_planner</exec_depend>
   <exec_depend>icub_hand_sim</exec_depend>
+  <exec_depend>icub_node_runner</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -131,8 +131,8 @@ class _NextWakeUp:
 class GraspControllerNode(Node):
     """ExecuteGrasp server, ~/open, and the 50 Hz command loop of the state machine.
 
-    One SingleThreadedExecutor runs every callback: the goal and ~/open wait in
-    coroutines (rclpy's MultiThreadedExecutor costs a core's worth of CPU here).
+    One single-threaded executor (run_node's) runs every callback: the goal and ~/open
+    wait in coroutines (rclpy's MultiThreadedExecutor costs a core's worth of CPU here).
     """
 
     def __init__(self):

@@ -17,10 +17,11 @@ from geometry_msgs.msg import PoseStamped
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState, ObjectPoses
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
+from icub_node_runner.executor import CachedWaitSetExecutor
 import rclpy
 from rcl_interfaces.srv import GetParameters
 from rclpy.action import ActionClient
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import qos_profile_sensor_data, QoSProfile
@@ -103,7 +104,9 @@ class NodeClient:
         self._open = node.create_client(Trigger, '/grasp_controller/open')
         self._plan = ActionClient(node, PlanGrasp, '/plan_grasp')
         self._execute = ActionClient(node, ExecuteGrasp, '/execute_grasp')
-        self._executor = SingleThreadedExecutor()
+        # Four 50 Hz streams: the executor of the nodes, which does not rebuild its wait
+        # set for every message.
+        self._executor = CachedWaitSetExecutor()
         self._executor.add_node(node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()

@@ -19,10 +19,12 @@ from typing import Callable, Optional, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
+
+from icub_node_runner.executor import CachedWaitSetExecutor
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 BAD_PARAMETER_EXIT_CODE = 2
@@ -63,7 +65,7 @@ def _spin(executor: Executor, node: Node, stop: Future) -> None:
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[Sequence[str]] = None,
-             make_executor: Callable[[], Executor] = SingleThreadedExecutor) -> None:
+             make_executor: Callable[[], Executor] = CachedWaitSetExecutor) -> None:
     """Build the node, spin it until a stop signal or a shutdown, then destroy it.
 
     A ValueError or ParameterException from ``make_node`` (a bad parameter) ends the

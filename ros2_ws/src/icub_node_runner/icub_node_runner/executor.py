@@ -1,0 +1,301 @@
+"""CachedWaitSetExecutor: rclpy's single-threaded executor, without its per-message rebuild.
+
+On every wake-up rclpy 7.1's SingleThreadedExecutor gathers each node's entities
+through generators and callback-group checks, enters every handle in an ExitStack
+and allocates a new rcl wait set. Each callback then runs in a Task that triggers
+the executor's own guard condition twice, so the next wait returns at once, with
+nothing to do, and the whole wait set is built again. A node of the 50 Hz control
+loop pays this for every message: py-spy puts about half of such a node's CPU there.
+
+This executor keeps the entity lists, the map from rcl pointers back to entities,
+and the wait set itself until a node's entities change (compared by identity on
+each wake-up). Subscription and timer callbacks that are plain functions run at
+once, without a Task and without waking the executor. Everything else goes through
+rclpy's own handlers unchanged: services, clients, waitables (action servers and
+clients, QoS event handlers), guard conditions, coroutine callbacks and tasks.
+Callback groups keep their meaning; a group's ``can_execute`` is asked once per
+wait, which assumes its answer does not depend on the entity (true of rclpy's
+MutuallyExclusive and Reentrant groups).
+"""
+
+import inspect
+from typing import Callable, Optional
+
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import (ConditionReachedException, ExternalShutdownException,
+                             ShutdownException, SingleThreadedExecutor, TimeoutException,
+                             TimeoutObject)
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
+from rclpy.task import Future
+from rclpy.timer import Timer
+from rclpy.utilities import timeout_sec_to_nsec
+
+
+def _entity_key(nodes) -> tuple:
+    """What the cached wait set was built from: every node's entities, by identity."""
+    return tuple((node, tuple(node.timers), tuple(node.subscriptions), tuple(node.clients),
+                  tuple(node.services), tuple(node.guards), tuple(node.waitables))
+                 for node in nodes)
+
+
+def _executable(entity, free_groups: dict) -> bool:
+    """Whether to wait on entity now; free_groups caches each group's answer for this wait."""
+    if entity._executor_event:
+        return False          # a handler of it was made and has not taken its data yet
+    group = entity.callback_group
+    free = free_groups.get(group)
+    if free is None:
+        free = free_groups[group] = group.can_execute(entity)
+    return free
+
+
+class _WaitSetCache:
+    """The nodes' entities with their handles, rcl pointers back to them, and a wait set."""
+
+    KINDS = ('subscription', 'client', 'service', 'timer')
+
+    def __init__(self, key: tuple, executor_guards: tuple, context):
+        self.key = key
+        self.handles = {kind: [] for kind in self.KINDS}     # kind -> [(entity, handle)]
+        self.by_pointer = {kind: {} for kind in self.KINDS}  # kind -> {pointer: (entity, node)}
+        self.guards, self.waitables = [], []                 # [(entity, node)]
+        for node, timers, subscriptions, clients, services, guards, waitables in key:
+            for kind, entities in (('subscription', subscriptions), ('client', clients),
+                                   ('service', services), ('timer', timers)):
+                for entity in entities:
+                    try:
+                        pointer = entity.handle.pointer
+                    except InvalidHandle:
+                        continue                # destroyed meanwhile: left out
+                    self.handles[kind].append((entity, entity.handle))
+                    self.by_pointer[kind][pointer] = (entity, node)
+            self.guards += [(entity, node) for entity in guards]
+            self.waitables += [(entity, node) for entity in waitables]
+        # One timer more than the nodes have: the time-out timer of a timed wait.
+        counts = [len(self.handles['subscription']), len(self.guards) + len(executor_guards),
+                  len(self.handles['timer']) + 1, len(self.handles['client']),
+                  len(self.handles['service']), 0]
+        for waitable, _ in self.waitables:
+            entities = waitable.get_num_entities()
+            for index, name in enumerate(('num_subscriptions', 'num_guard_conditions',
+                                          'num_timers', 'num_clients', 'num_services',
+                                          'num_events')):
+                counts[index] += getattr(entities, name)
+        self.wait_set = _rclpy.WaitSet(*counts, context.handle)
+
+
+class _DirectCall:
+    """A ready subscription's or timer's plain callback, run when called (a Task's interface)."""
+
+    __slots__ = ('_run', '_entity')
+
+    def __init__(self, run: Callable, entity):
+        self._run = run
+        self._entity = entity
+
+    def __call__(self) -> None:
+        self._run(self._entity)
+
+    def exception(self) -> None:
+        return None       # an exception of the callback propagates from __call__
+
+    def result(self) -> None:
+        return None
+
+
+class CachedWaitSetExecutor(SingleThreadedExecutor):
+    """A SingleThreadedExecutor that builds its wait set only when the nodes' entities change."""
+
+    def __init__(self, *, context=None):
+        super().__init__(context=context)
+        self._cache: Optional[_WaitSetCache] = None
+        self._wakes_on: Optional[Future] = None
+
+    def spin_once_until_future_complete(self, future: Future, timeout_sec=None) -> None:
+        """As rclpy's, but registers its wake-up on future once, not once per call."""
+        if future is not self._wakes_on:
+            future.add_done_callback(lambda _: self.wake())
+            self._wakes_on = future
+        self._spin_once_impl(timeout_sec, future.done)
+
+    def _run_subscription(self, subscription) -> None:
+        group = subscription.callback_group
+        if not group.beginning_execution(subscription):
+            return        # its group is busy: the message stays queued for a later wait
+        try:
+            with self._work_tracker:
+                try:
+                    with subscription.handle:
+                        taken = subscription.handle.take_message(subscription.msg_type,
+                                                                 subscription.raw)
+                except InvalidHandle:
+                    return
+                if taken is None:
+                    return
+                if subscription._callback_type is Subscription.CallbackType.MessageOnly:
+                    subscription.callback(taken[0])
+                else:
+                    subscription.callback(*taken)
+        finally:
+            group.ending_execution(subscription)
+
+    def _run_timer(self, timer) -> None:
+        group = timer.callback_group
+        if not group.beginning_execution(timer):
+            return
+        try:
+            with self._work_tracker:
+                try:
+                    with timer.handle:
+                        if not timer.handle.is_timer_ready():
+                            return      # cancelled since the wait (as rclpy checks)
+                        timer.handle.call_timer()
+                except InvalidHandle:
+                    return
+                timer.callback()
+        finally:
+            group.ending_execution(timer)
+
+    def _handler(self, entity, node, direct: Callable, take: Callable):
+        if inspect.iscoroutinefunction(entity.callback):
+            return self._make_handler(entity, node, take)
+        return _DirectCall(direct, entity)
+
+    def _wait_for_ready_callbacks(self, timeout_sec=None, nodes=None,
+                                  condition: Callable[[], bool] = lambda: False):
+        """Yield (handler, entity, node) of ready work, as rclpy's; see the module docstring."""
+        timeout_nsec = timeout_sec_to_nsec(
+            timeout_sec.timeout if isinstance(timeout_sec, TimeoutObject) else timeout_sec)
+        timeout_timer = None
+        if timeout_nsec > 0:
+            timeout_timer = Timer(None, None, timeout_nsec, self._clock, context=self._context)
+
+        yielded_work = False
+        while not yielded_work and not self._is_shutdown and not condition():
+            nodes_to_use = self.get_nodes() if nodes is None else nodes
+            # Tasks in progress first, as rclpy does.
+            with self._tasks_lock:
+                tasks = list(self._tasks)
+            if tasks:
+                for task, entity, node in reversed(tasks):
+                    if not task.executing() and not task.done() and (
+                            node is None or node in nodes_to_use):
+                        yielded_work = True
+                        yield task, entity, node
+                with self._tasks_lock:
+                    self._tasks = [t for t in self._tasks
+                                   if not t[0].done() and not t[0].cancelled()]
+
+            key = _entity_key(nodes_to_use)
+            cache = self._cache
+            executor_guards = (self._guard, self._sigint_gc)
+            if cache is None or cache.key != key:
+                cache = self._cache = _WaitSetCache(key, executor_guards, self._context)
+            ready_work = []
+            free_groups = {}
+            wait_set = cache.wait_set
+            entered = []
+            try:
+                wait_set.clear_entities()
+                for kind, add in (('subscription', wait_set.add_subscription),
+                                  ('client', wait_set.add_client),
+                                  ('service', wait_set.add_service),
+                                  ('timer', wait_set.add_timer)):
+                    for entity, handle in cache.handles[kind]:
+                        if not _executable(entity, free_groups):
+                            continue
+                        try:
+                            handle.__enter__()
+                        except InvalidHandle:
+                            continue
+                        entered.append(handle)
+                        add(handle)
+                if timeout_timer is not None:
+                    timeout_timer.handle.__enter__()
+                    entered.append(timeout_timer.handle)
+                    wait_set.add_timer(timeout_timer.handle)
+                guards = [gc for gc, _ in cache.guards if _executable(gc, free_groups)]
+                for gc in guards:
+                    if gc._executor_triggered:
+                        gc.trigger()   # retrigger one triggered but not handled (as rclpy)
+                guards += executor_guards
+                for gc in guards:
+                    try:
+                        gc.handle.__enter__()
+                    except InvalidHandle:
+                        continue
+                    entered.append(gc.handle)
+                    wait_set.add_guard_condition(gc.handle)
+                waitables = []
+                for waitable, node in cache.waitables:
+                    if _executable(waitable, free_groups):
+                        waitable.__enter__()
+                        entered.append(waitable)
+                        waitable.add_to_wait_set(wait_set)
+                        waitables.append((waitable, node))
+                self._context.handle.__enter__()
+                entered.append(self._context.handle)
+
+                wait_set.wait(timeout_nsec)
+                if self._is_shutdown:
+                    raise ShutdownException()
+                if not self._context.ok():
+                    raise ExternalShutdownException()
+
+                ready = {kind: wait_set.get_ready_entities(kind) for kind in (
+                    'subscription', 'guard_condition', 'timer', 'client', 'service')}
+                guards_ready = set(ready['guard_condition'])
+                for gc in guards:
+                    if gc.handle.pointer in guards_ready:
+                        gc._executor_triggered = True
+                for waitable, node in waitables:
+                    if waitable.is_ready(wait_set) and waitable.callback_group.can_execute(
+                            waitable):
+                        ready_work.append((self._make_handler(
+                            waitable, node, self._take_waitable), waitable, node))
+            finally:
+                for handle in reversed(entered):
+                    handle.__exit__(None, None, None)
+            for handler, entity, node in ready_work:
+                yielded_work = True
+                yield handler, entity, node
+
+            # Then, like rclpy: timers, subscriptions (both in creation order: the wait set
+            # reports them in the order they were added), guard conditions, clients and
+            # services. Pointers of none of these belong to waitables (action clients and
+            # servers add entities of their own), which the waitable handlers serve.
+            timers = cache.by_pointer['timer']
+            for pointer in ready['timer']:
+                if pointer in timers:
+                    timer, node = timers[pointer]
+                    yielded_work = True
+                    yield (self._handler(timer, node, self._run_timer, self._take_timer),
+                           timer, node)
+            subscriptions = cache.by_pointer['subscription']
+            for pointer in ready['subscription']:
+                if pointer in subscriptions:
+                    subscription, node = subscriptions[pointer]
+                    yielded_work = True
+                    yield (self._handler(subscription, node, self._run_subscription,
+                                         self._take_subscription), subscription, node)
+            for gc, node in cache.guards:
+                if gc._executor_triggered and gc.callback_group.can_execute(gc):
+                    yielded_work = True
+                    yield self._make_handler(gc, node, self._take_guard_condition), gc, node
+            for kind, take in (('client', self._take_client), ('service', self._take_service)):
+                entities = cache.by_pointer[kind]
+                for pointer in ready[kind]:
+                    if pointer in entities:
+                        entity, node = entities[pointer]
+                        if entity.callback_group.can_execute(entity):
+                            yielded_work = True
+                            yield self._make_handler(entity, node, take), entity, node
+
+            if timeout_nsec == 0 or (timeout_timer is not None and
+                                     timeout_timer.handle.pointer in ready['timer']):
+                raise TimeoutException()
+        if self._is_shutdown:
+            raise ShutdownException()
+        if condition():
+            raise ConditionReachedException()

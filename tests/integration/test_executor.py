@@ -1,0 +1,170 @@
+"""CachedWaitSetExecutor behaves as rclpy's SingleThreadedExecutor (each test runs on both)."""
+
+import itertools
+import threading
+import time
+
+from icub_grasp_interfaces.action import ExecuteGrasp
+from icub_node_runner.executor import CachedWaitSetExecutor
+import pytest
+from rclpy.action import ActionClient, ActionServer
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.task import Future
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+_NODE_NUMBERS = itertools.count()
+EXECUTORS = [SingleThreadedExecutor, CachedWaitSetExecutor]
+WAIT_S = 10.0
+
+
+@pytest.fixture(params=EXECUTORS, ids=lambda cls: cls.__name__)
+def spin(ros_domain, request):
+    """(node, executor) of a fresh node on the executor under test; both cleaned up."""
+    node = Node(f'executor_test_{next(_NODE_NUMBERS)}')
+    executor = request.param()
+    executor.add_node(node)
+    yield node, executor
+    executor.shutdown(timeout_sec=1.0)
+    node.destroy_node()
+
+
+def spin_until(executor, condition, timeout=WAIT_S):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, 'condition not reached'
+        executor.spin_once(timeout_sec=0.05)
+
+
+def test_ready_subscriptions_are_served_in_creation_order(spin):
+    node, executor = spin
+    received = []
+    # Created second, then first: both messages are waiting when the executor wakes.
+    node.create_subscription(String, 'order_second', lambda m: received.append(m.data), 10)
+    node.create_subscription(String, 'order_first', lambda m: received.append(m.data), 10)
+    first = node.create_publisher(String, 'order_first', 10)
+    second = node.create_publisher(String, 'order_second', 10)
+    spin_until(executor, lambda: first.get_subscription_count() and
+               second.get_subscription_count())
+    first.publish(String(data='first'))
+    second.publish(String(data='second'))
+    time.sleep(0.2)     # both delivered before the next wait
+    spin_until(executor, lambda: len(received) == 2)
+    assert received == ['second', 'first']
+
+
+def test_timers_fire_and_a_destroyed_timer_stops(spin):
+    node, executor = spin
+    ticks = []
+    timer = node.create_timer(0.01, lambda: ticks.append(time.monotonic()))
+    spin_until(executor, lambda: len(ticks) >= 5)
+    node.destroy_timer(timer)
+    count = len(ticks)
+    end = time.monotonic() + 0.2
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.02)
+    assert len(ticks) == count
+
+
+def test_entities_created_while_spinning_in_another_thread_are_served(spin):
+    node, executor = spin
+    stop = Future()
+    spinning = threading.Thread(target=executor.spin_until_future_complete, args=(stop,))
+    spinning.start()
+    try:
+        fired = threading.Event()
+        time.sleep(0.1)     # the executor waits on the node's entities as they were
+        node.create_timer(0.01, fired.set)
+        assert fired.wait(WAIT_S)
+    finally:
+        stop.set_result(True)
+        spinning.join(WAIT_S)
+    assert not spinning.is_alive()
+    # The stop future holds one wake-up callback, however often the executor waited.
+    assert len(stop._callbacks) <= 2
+
+
+def test_a_service_answers_a_client_of_the_same_executor(spin):
+    node, executor = spin
+    node.create_service(Trigger, 'executor_test_trigger',
+                        lambda request, response: Trigger.Response(success=True,
+                                                                   message='answered'))
+    client = node.create_client(Trigger, 'executor_test_trigger')
+    spin_until(executor, client.service_is_ready)
+    future = client.call_async(Trigger.Request())
+    executor.spin_until_future_complete(future, timeout_sec=WAIT_S)
+    assert future.done() and future.result().message == 'answered'
+
+
+def test_coroutine_callbacks_and_an_action_server_run_to_completion(spin):
+    node, executor = spin
+    released = Future()
+    log = []
+
+    async def wait_for_release():
+        log.append('waiting')
+        await released
+        log.append('released')
+
+    node.create_timer(0.01, lambda: released.done() or released.set_result(True))
+
+    async def execute(goal_handle):
+        await wait_for_release()
+        goal_handle.succeed()
+        return ExecuteGrasp.Result(success=True,
+                                   message=f'hardness {goal_handle.request.hardness}')
+
+    ActionServer(node, ExecuteGrasp, 'executor_test_action', execute)
+    client = ActionClient(node, ExecuteGrasp, 'executor_test_action')
+    spin_until(executor, client.server_is_ready)
+    sent = client.send_goal_async(ExecuteGrasp.Goal(hardness=7.0))
+    executor.spin_until_future_complete(sent, timeout_sec=WAIT_S)
+    result = sent.result().get_result_async()
+    executor.spin_until_future_complete(result, timeout_sec=WAIT_S)
+    assert result.result().result.message == 'hardness 7.0'
+    assert log == ['waiting', 'released']
+
+
+def test_a_suspended_coroutine_keeps_its_mutually_exclusive_group(spin):
+    node, executor = spin
+    group = MutuallyExclusiveCallbackGroup()
+    release = Future()
+    events = []
+
+    async def holder():
+        if not events:
+            events.append('holding')
+            await release
+            events.append('released')
+
+    node.create_timer(0.01, holder, callback_group=group)
+    node.create_timer(0.01, lambda: events.append('other'), callback_group=group)
+    spin_until(executor, lambda: events)
+    end = time.monotonic() + 0.2
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.02)
+    assert events == ['holding']          # the other timer of the group waited
+    release.set_result(True)
+    spin_until(executor, lambda: 'other' in events)
+    assert events.index('released') < events.index('other')
+
+
+def test_a_callback_exception_reaches_the_spinning_caller(spin):
+    node, executor = spin
+
+    def fail():
+        raise RuntimeError('callback failure')
+
+    node.create_timer(0.01, fail)
+    with pytest.raises(RuntimeError, match='callback failure'):
+        for _ in range(200):
+            executor.spin_once(timeout_sec=0.05)
+
+
+def test_spin_once_with_nothing_to_do_returns_after_its_timeout(spin):
+    node, executor = spin
+    start = time.monotonic()
+    executor.spin_once(timeout_sec=0.1)
+    assert 0.05 <= time.monotonic() - start < 2.0
