@@ -10,7 +10,9 @@ import pytest
 from rclpy.action import ActionClient, ActionServer
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -168,3 +170,16 @@ def test_spin_once_with_nothing_to_do_returns_after_its_timeout(spin):
     start = time.monotonic()
     executor.spin_once(timeout_sec=0.1)
     assert 0.05 <= time.monotonic() - start < 2.0
+
+
+def test_a_qos_event_reaches_its_callback(spin):
+    node, executor = spin
+    incompatible = []
+    node.create_subscription(
+        String, 'executor_test_qos', lambda m: None,
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
+        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible.append))
+    node.create_publisher(String, 'executor_test_qos',
+                          QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    spin_until(executor, lambda: incompatible)
+    assert incompatible[0].total_count >= 1

@@ -252,14 +252,13 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                 for waitable, node in waitables:
                     if waitable.is_ready(wait_set) and waitable.callback_group.can_execute(
                             waitable):
-                        ready_work.append((self._make_handler(
-                            waitable, node, self._take_waitable), waitable, node))
+                        ready_work.append((waitable, node))
             finally:
                 for handle in reversed(entered):
                     handle.__exit__(None, None, None)
-            for handler, entity, node in ready_work:
+            for waitable, node in ready_work:   # handlers made as they are yielded, as rclpy
                 yielded_work = True
-                yield handler, entity, node
+                yield self._make_handler(waitable, node, self._take_waitable), waitable, node
 
             # Then, like rclpy: timers, subscriptions (both in creation order: the wait set
             # reports them in the order they were added), guard conditions, clients and
