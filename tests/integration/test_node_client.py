@@ -5,10 +5,11 @@ import time
 
 from geometry_msgs.msg import Pose
 from icub_grasp_demos.node_client import NodeClient
-from icub_grasp_interfaces.msg import ObjectPoses
+from icub_grasp_interfaces.msg import ContactState, FingerContact, ObjectPoses
 from icub_hand_sim.conversions import stamp
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 
 def _poses(seconds: float) -> ObjectPoses:
@@ -53,3 +54,34 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
     assert start == 5.0
     assert [round(sample_stamp, 3) for sample_stamp, _, _ in samples] == [5.0, 5.02, 5.04]
     assert all(palm is not None and 'cube' in objects for _, palm, objects in samples)
+
+
+def test_joint_and_contact_reads_subscribe_for_one_message_only(ros_node):
+    joints = ros_node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
+    contacts = ros_node.create_publisher(ContactState, '/hand/contacts', qos_profile_sensor_data)
+    joint_msg = JointState(name=['r_index_proximal', 'r_index_distal'], position=[0.1, 0.2])
+    contact_msg = ContactState(fingers=[FingerContact(finger='index', in_contact=True),
+                                        FingerContact(finger='thumb', in_contact=False)])
+    publishing = threading.Event()
+
+    def publish():
+        while not publishing.is_set():
+            joints.publish(joint_msg)
+            contacts.publish(contact_msg)
+            time.sleep(0.01)
+
+    streams = threading.Thread(target=publish)
+    streams.start()
+    client = NodeClient('test_reads_client')
+    try:
+        assert client.joint_positions() == {'r_index_proximal': 0.1, 'r_index_distal': 0.2}
+        assert client.fingers_in_contact() == ('index',)
+        contact_msg.stale = True
+        assert client.fingers_in_contact() == ()
+        # Between reads the client takes neither stream.
+        assert _wait_until(lambda: joints.get_subscription_count() == 0 and
+                           contacts.get_subscription_count() == 0, 10.0)
+    finally:
+        publishing.set()
+        streams.join()
+        client.close()

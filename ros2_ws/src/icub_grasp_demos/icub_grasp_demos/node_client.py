@@ -33,7 +33,7 @@ from icub_grasp_demos.poses import Pose
 
 _POLL_S = 0.005                 # wall s between checks of a wait
 _STAMP_TOLERANCE_S = 1e-6       # sim s: stamps are whole nanoseconds of float times
-STREAM_QUEUE_DEPTH = 50        # samples (1 s at 50 Hz) kept for the client per stream
+STREAM_QUEUE_DEPTH = 50        # samples (1 s at 50 Hz) of /sim/object_poses kept for the client
 SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
 NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
 
@@ -84,8 +84,6 @@ class NodeClient:
         self._object_stamp = -1.0
         self._recording: list | None = None
         self._recording_start = 0.0
-        self._contacts: ContactState | None = None
-        self._joints: dict[str, float] = {}
         self.palm_command: Pose | None = None
         self.waiting_for = 'the node graph'
         node = self.node
@@ -96,16 +94,17 @@ class NodeClient:
                              durability=qos_profile_sensor_data.durability)
         node.create_subscription(ObjectPoses, '/sim/object_poses', self._on_object_poses,
                                  streams)
-        node.create_subscription(ContactState, '/hand/contacts', self._on_contacts, streams)
-        node.create_subscription(JointState, '/joint_states', self._on_joints, streams)
+        # /hand/contacts and /joint_states are read a few times per grasp: each read
+        # subscribes for one message (see _next_message). Kept subscribed, the two 50 Hz
+        # streams took about half of this client's CPU, on two cores shared with the loop.
         self._base_publisher = node.create_publisher(PoseStamped, '/hand/base_pose_command', 10)
         self._set_scene = node.create_client(SetScene, '/sim/set_scene')
         self._snapshot = node.create_client(SaveSnapshot, '/sim/save_snapshot')
         self._open = node.create_client(Trigger, '/grasp_controller/open')
         self._plan = ActionClient(node, PlanGrasp, '/plan_grasp')
         self._execute = ActionClient(node, ExecuteGrasp, '/execute_grasp')
-        # Four 50 Hz streams: the executor of the nodes, which does not rebuild its wait
-        # set for every message.
+        # /clock and /sim/object_poses at 50 Hz: the nodes' executor, which does not
+        # rebuild its wait set for every message.
         self._executor = CachedWaitSetExecutor()
         self._executor.add_node(node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -137,14 +136,6 @@ class NodeClient:
             self._object_poses, self._object_stamp = poses, stamp
             if self._recording is not None and stamp >= self._recording_start:
                 self._recording.append((stamp, poses.get(ObjectPoses.PALM_ID), poses))
-
-    def _on_contacts(self, msg: ContactState) -> None:
-        with self._lock:
-            self._contacts = msg
-
-    def _on_joints(self, msg: JointState) -> None:
-        with self._lock:
-            self._joints = dict(zip(msg.name, msg.position))
 
     def now(self) -> float:
         """Sim time s (0 until the first /clock)."""
@@ -183,18 +174,31 @@ class NodeClient:
         """Ground-truth world poses of every object, as scene_poses."""
         return self.scene_poses(wall_timeout)[1]
 
-    def fingers_in_contact(self) -> tuple[str, ...]:
+    def _next_message(self, msg_type, topic: str, wall_timeout: float):
+        """The next message on a sensor-data topic, through a subscription made for it.
+
+        Sensor data is volatile: the first message delivered was published after this call.
+        """
+        received = []
+        subscription = self.node.create_subscription(msg_type, topic, received.append,
+                                                     qos_profile_sensor_data)
+        try:
+            self._wait(lambda: received, wall_timeout, f'a message on {topic}')
+        finally:
+            self.node.destroy_subscription(subscription)
+        return received[0]
+
+    def fingers_in_contact(self, wall_timeout: float = 10.0) -> tuple[str, ...]:
         """Fingers the contact evaluator reports in contact now (none if its data is stale)."""
-        with self._lock:
-            msg = self._contacts
-        if msg is None or msg.stale:
+        msg = self._next_message(ContactState, '/hand/contacts', wall_timeout)
+        if msg.stale:
             return ()
         return tuple(f.finger for f in msg.fingers if f.in_contact)
 
-    def joint_positions(self) -> dict[str, float]:
-        """The latest hand joint angles rad by joint name."""
-        with self._lock:
-            return dict(self._joints)
+    def joint_positions(self, wall_timeout: float = 10.0) -> dict[str, float]:
+        """The hand's joint angles rad by joint name, from the next /joint_states."""
+        msg = self._next_message(JointState, '/joint_states', wall_timeout)
+        return dict(zip(msg.name, msg.position))
 
     def record_poses(self, duration: float, wall_timeout: float = 60.0) -> tuple[float, list]:
         """(start, samples): every (stamp s, palm pose, object poses) over the next duration s.
@@ -248,9 +252,9 @@ class NodeClient:
         remaining = max(0.1, deadline - time.monotonic())
         self._wait(lambda: self.now() > 0.0 and self._object_stamp >= 0.0, remaining,
                    '/clock and /sim/object_poses')
-        self.waiting_for = '/hand/contacts and /joint_states'
-        self._wait(lambda: self._contacts is not None and bool(self._joints),
-                   max(0.1, deadline - time.monotonic()), '/hand/contacts and /joint_states')
+        for msg_type, topic in ((ContactState, '/hand/contacts'), (JointState, '/joint_states')):
+            self.waiting_for = topic
+            self._next_message(msg_type, topic, max(0.1, deadline - time.monotonic()))
 
     def missing_nodes(self) -> list[str]:
         """Nodes of the graph that have not appeared yet."""
