@@ -183,3 +183,33 @@ def test_a_qos_event_reaches_its_callback(spin):
                           QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
     spin_until(executor, lambda: incompatible)
     assert incompatible[0].total_count >= 1
+
+
+def test_subscriptions_made_and_destroyed_from_another_thread_while_it_spins(spin):
+    # The demo client's reads: subscribe for one message, destroy, again, from its main
+    # thread while the executor waits on the node's entities in its own.
+    node, executor = spin
+    publisher = node.create_publisher(String, 'executor_test_churn', 10)
+    node.create_timer(0.005, lambda: publisher.publish(String(data='sample')))
+    stop = Future()
+    failures = []
+
+    def spin_to_stop():
+        try:
+            executor.spin_until_future_complete(stop)
+        except Exception as error:   # noqa: BLE001 - reported by the assertion below
+            failures.append(error)
+
+    spinning = threading.Thread(target=spin_to_stop)
+    spinning.start()
+    try:
+        for _ in range(30):
+            received = threading.Event()
+            subscription = node.create_subscription(String, 'executor_test_churn',
+                                                    lambda m, event=received: event.set(), 10)
+            assert received.wait(WAIT_S)
+            node.destroy_subscription(subscription)
+    finally:
+        stop.set_result(True)
+        spinning.join(WAIT_S)
+    assert not spinning.is_alive() and not failures
