@@ -52,7 +52,7 @@ def test_ready_subscriptions_are_served_in_creation_order(spin):
                second.get_subscription_count())
     first.publish(String(data='first'))
     second.publish(String(data='second'))
-    time.sleep(0.2)     # both delivered before the next wait
+    time.sleep(0.5)     # both delivered (to the DDS reader queues) before the next wait
     spin_until(executor, lambda: len(received) == 2)
     assert received == ['second', 'first']
 
