@@ -5,7 +5,8 @@ through generators and callback-group checks, enters every handle in an ExitStac
 and allocates a new rcl wait set. Each callback then runs in a Task that triggers
 the executor's own guard condition twice, so the next wait returns at once, with
 nothing to do, and the whole wait set is built again. A node of the 50 Hz control
-loop pays this for every message: py-spy puts about half of such a node's CPU there.
+loop pays this for every message; without it, the loop nodes use about a quarter less
+CPU per sim second (the package's README).
 
 This executor keeps the entity lists, the map from rcl pointers back to entities,
 and the wait set itself until a node's entities change (compared by identity on
