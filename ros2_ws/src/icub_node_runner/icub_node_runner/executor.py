@@ -89,14 +89,13 @@ class _WaitSetCache:
 class _DirectCall:
     """A ready subscription's or timer's plain callback, run when called (a Task's interface)."""
 
-    __slots__ = ('_run', '_entity')
+    __slots__ = ('_call', '_entity', '_take_arguments')
 
-    def __init__(self, run: Callable, entity):
-        self._run = run
-        self._entity = entity
+    def __init__(self, call: Callable, entity, take_arguments: Callable):
+        self._call, self._entity, self._take_arguments = call, entity, take_arguments
 
     def __call__(self) -> None:
-        self._run(self._entity)
+        self._call(self._entity, self._take_arguments)
 
     def exception(self) -> None:
         return None       # an exception of the callback propagates from __call__
@@ -120,48 +119,45 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
             self._wakes_on = future
         self._spin_once_impl(timeout_sec, future.done)
 
-    def _run_subscription(self, subscription) -> None:
-        group = subscription.callback_group
-        if not group.beginning_execution(subscription):
-            return        # its group is busy: the message stays queued for a later wait
+    def _call_directly(self, entity, take_arguments: Callable) -> None:
+        """Take a ready entity's data and run its callback now, in its callback group."""
+        group = entity.callback_group
+        if not group.beginning_execution(entity):
+            return        # its group is busy: the data stays queued for a later wait
         try:
             with self._work_tracker:
                 try:
-                    with subscription.handle:
-                        taken = subscription.handle.take_message(subscription.msg_type,
-                                                                 subscription.raw)
+                    with entity.handle:
+                        arguments = take_arguments(entity)
                 except InvalidHandle:
                     return
-                if taken is None:
-                    return
-                if subscription._callback_type is Subscription.CallbackType.MessageOnly:
-                    subscription.callback(taken[0])
-                else:
-                    subscription.callback(*taken)
+                if arguments is not None:
+                    entity.callback(*arguments)
         finally:
-            group.ending_execution(subscription)
+            group.ending_execution(entity)
 
-    def _run_timer(self, timer) -> None:
-        group = timer.callback_group
-        if not group.beginning_execution(timer):
-            return
-        try:
-            with self._work_tracker:
-                try:
-                    with timer.handle:
-                        if not timer.handle.is_timer_ready():
-                            return      # cancelled since the wait (as rclpy checks)
-                        timer.handle.call_timer()
-                except InvalidHandle:
-                    return
-                timer.callback()
-        finally:
-            group.ending_execution(timer)
+    @staticmethod
+    def _message_arguments(subscription) -> Optional[tuple]:
+        """The callback's arguments from a taken message, None when there was none."""
+        taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        if taken is None:
+            return None
+        if subscription._callback_type is Subscription.CallbackType.MessageOnly:
+            return taken[:1]
+        return taken
 
-    def _handler(self, entity, node, direct: Callable, take: Callable):
+    @staticmethod
+    def _timer_arguments(timer) -> Optional[tuple]:
+        """No arguments once the timer is called; None when it was cancelled since the wait."""
+        if not timer.handle.is_timer_ready():
+            return None
+        timer.handle.call_timer()
+        return ()
+
+    def _handler(self, entity, node, take_arguments: Callable, take: Callable):
         if inspect.iscoroutinefunction(entity.callback):
             return self._make_handler(entity, node, take)
-        return _DirectCall(direct, entity)
+        return _DirectCall(self._call_directly, entity, take_arguments)
 
     def _wait_for_ready_callbacks(self, timeout_sec=None, nodes=None,
                                   condition: Callable[[], bool] = lambda: False):
@@ -270,14 +266,14 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                 if pointer in timers:
                     timer, node = timers[pointer]
                     yielded_work = True
-                    yield (self._handler(timer, node, self._run_timer, self._take_timer),
+                    yield (self._handler(timer, node, self._timer_arguments, self._take_timer),
                            timer, node)
             subscriptions = cache.by_pointer['subscription']
             for pointer in ready['subscription']:
                 if pointer in subscriptions:
                     subscription, node = subscriptions[pointer]
                     yielded_work = True
-                    yield (self._handler(subscription, node, self._run_subscription,
+                    yield (self._handler(subscription, node, self._message_arguments,
                                          self._take_subscription), subscription, node)
             for gc, node in cache.guards:
                 if gc._executor_triggered and gc.callback_group.can_execute(gc):
