@@ -185,6 +185,32 @@ def test_a_qos_event_reaches_its_callback(spin):
     assert incompatible[0].total_count >= 1
 
 
+def test_an_event_handler_destroyed_while_still_listed_is_skipped(ros_domain):
+    # The window of a subscription destroyed in another thread while the executor
+    # prepares its wait: the QoS event handler's handle is gone, but the executor
+    # listed the handler already. (rclpy 7.1's own executor raises InvalidHandle here:
+    # it skips entering the handler but then adds it to the wait set.)
+    node = Node(f'executor_test_{next(_NODE_NUMBERS)}')
+    executor = CachedWaitSetExecutor()
+    executor.add_node(node)
+    received = []
+    subscription = node.create_subscription(
+        String, 'executor_test_destroyed_event', received.append, 10,
+        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda event: None))
+    publisher = node.create_publisher(String, 'executor_test_destroyed_event', 10)
+    executor.spin_once(timeout_sec=0.01)
+    for handler in subscription.event_handlers:
+        handler.destroy()
+    spin_until(executor, lambda: publisher.get_subscription_count())
+    publisher.publish(String(data='after'))
+    try:
+        spin_until(executor, lambda: received)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+    assert received[0].data == 'after'
+
+
 def test_subscriptions_made_and_destroyed_from_another_thread_while_it_spins(spin):
     # The demo client's reads: subscribe for one message, destroy, again, from its main
     # thread while the executor waits on the node's entities in its own.

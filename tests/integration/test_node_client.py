@@ -5,6 +5,7 @@ import time
 
 from geometry_msgs.msg import Pose
 from icub_grasp_demos.node_client import NodeClient
+from icub_grasp_demos.poses import Pose as DemoPose
 from icub_grasp_interfaces.msg import ContactState, FingerContact, ObjectPoses
 from icub_hand_sim.conversions import stamp
 from rclpy.qos import qos_profile_sensor_data
@@ -12,9 +13,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 
-def _poses(seconds: float) -> ObjectPoses:
+def _poses(seconds: float, palm_z: float = 0.0) -> ObjectPoses:
     msg = ObjectPoses(object_ids=[ObjectPoses.PALM_ID, 'cube'], poses=[Pose(), Pose()])
     msg.poses[0].orientation.w = msg.poses[1].orientation.w = 1.0
+    msg.poses[0].position.z = palm_z
     msg.header.stamp = stamp(seconds)
     return msg
 
@@ -84,4 +86,26 @@ def test_joint_and_contact_reads_subscribe_for_one_message_only(ros_node):
     finally:
         publishing.set()
         streams.join()
+        client.close()
+
+
+def test_a_move_waits_for_the_palm_to_arrive_then_settle_by_the_stamps(ros_node):
+    # The client's clock says nothing here: only the samples of the palm rising to
+    # 0.05 m, arriving (within 3 mm) at 2.04 s, and the settle 0.1 s later end the wait.
+    poses = ros_node.create_publisher(ObjectPoses, '/sim/object_poses', qos_profile_sensor_data)
+    client = NodeClient('test_arrival_client')
+    done = threading.Event()
+    try:
+        assert _wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
+        waiting = threading.Thread(target=lambda: (client.wait_palm_settled(
+            DemoPose.of([0.0, 0.0, 0.05]), 0.003, 0.02, 0.1), done.set()))
+        waiting.start()
+        for step, palm_z in enumerate((0.0, 0.02, 0.04, 0.048, 0.05, 0.05, 0.05, 0.05)):
+            poses.publish(_poses(1.98 + 0.02 * step, palm_z))
+            time.sleep(0.05)
+            assert not done.is_set(), f'ended after the sample of {1.98 + 0.02 * step:.2f} s'
+        poses.publish(_poses(2.14, 0.05))
+        assert _wait_until(done.is_set, 10.0), 'still waiting after the sample of 2.14 s'
+        waiting.join(timeout=10.0)
+    finally:
         client.close()

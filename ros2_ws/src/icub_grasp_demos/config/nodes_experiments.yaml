@@ -11,6 +11,9 @@ hand_sim:
     clock_period_s: 0.02               # s of sim time between /clock messages
     position_error_m: [0.0, 0.0, 0.0]  # m, e_p half-widths: none in Experiments A and B
     base_linear_speed: 0.2             # m/s, stand-in arm
+    base_linear_acceleration: 2.0      # m/s^2: the 5 cm lift in 0.35 s
+    base_angular_speed: 2.0            # rad/s: the approach turns the palm by 0.7 rad
+    base_angular_acceleration: 10.0    # rad/s^2
     seed: 1
     initial_base_position: [0.0, 0.0, 0.15]      # m
     initial_base_orientation: [1.0, 0.0, 0.0, 0.0]   # palm facing down
@@ -26,6 +29,7 @@ grasp_controller:
     contacts_timeout: 0.5              # s (node clock): longest gap between /hand/contacts
     stale_wall_timeout: 2.0            # s (wall): longest gap of /hand/contacts or the clock
     force_settle_time: 0.6             # s: a longer settled grasp holds through the 10 s test
+    open_speed: 3.0                    # rad/s: the hand opens in a new scene, nothing to release
 # The planner keeps no time of the simulation (its budget is wall-clock time, its
 # markers are stamped 0 = the latest transform): on sim time it would wake on every
 # /clock message, and its multi-threaded executor spent half a core doing so.

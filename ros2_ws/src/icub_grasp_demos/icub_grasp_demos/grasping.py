@@ -34,7 +34,9 @@ class GraspSettings:
     approach_height: float = 0.04     # m above the grasp pose for the pre-grasp pose
     lift_height: float = 0.05         # m
     hold_time: float = 10.0           # s of sim time (paper: 10 s)
-    settle_time: float = 0.1          # s of sim time after each arm move
+    settle_time: float = 0.1          # s of sim time after each arm move has arrived
+    arrival_tolerance: float = 0.003  # m from the target (beyond the arm's error): arrived
+    arrival_turn_tolerance: float = 0.02   # rad from the target orientation: arrived
     required_rise_fraction: float = 0.5   # of lift_height the object must rise
     plan_timeout: float = 900.0       # wall s
     execute_timeout: float = 120.0    # wall s
@@ -187,7 +189,10 @@ class Grasper:
         return self.client.palm_command
 
     def move_palm(self, pose: Pose) -> None:
-        """Command the arm and wait (sim time) until it must have arrived and settled."""
+        """Command the arm; wait for its travel time, its arrival, and its settle time.
+
+        The arrival is seen in the ground truth (as iCub's checkMotionDone reports it).
+        """
         previous = self.palm()
         distance = float(np.linalg.norm(pose.position - previous.position))
         turn = float((previous.rotation.inv() * pose.rotation).magnitude())
@@ -195,8 +200,10 @@ class Grasper:
         # The arm's error may lengthen the path by up to twice its largest 3D size.
         distance += 2.0 * np.sqrt(3.0) * self.arm_error
         self.client.sleep(max(travel_time(distance, self.arm_speed, self.arm_acceleration),
-                              travel_time(turn, self.arm_turn_speed, self.arm_turn_acceleration))
-                          + self.settings.settle_time)
+                              travel_time(turn, self.arm_turn_speed, self.arm_turn_acceleration)))
+        self.client.wait_palm_settled(
+            pose, np.sqrt(3.0) * self.arm_error + self.settings.arrival_tolerance,
+            self.settings.arrival_turn_tolerance, self.settings.settle_time)
 
     def approach(self, palm_grasp: Pose) -> None:
         """Pre-grasp above the grasp pose, then descend to it."""

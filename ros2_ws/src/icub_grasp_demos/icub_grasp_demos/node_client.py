@@ -18,6 +18,7 @@ from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState, ObjectPoses
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_node_runner.executor import CachedWaitSetExecutor
+import numpy as np
 import rclpy
 from rcl_interfaces.srv import GetParameters
 from rclpy.action import ActionClient
@@ -199,6 +200,30 @@ class NodeClient:
         """The hand's joint angles rad by joint name, from the next /joint_states."""
         msg = self._next_message(JointState, '/joint_states', wall_timeout)
         return dict(zip(msg.name, msg.position))
+
+    def wait_palm_settled(self, target: Pose, tolerance: float, turn_tolerance: float,
+                          settle: float, wall_timeout: float = 30.0) -> None:
+        """Wait until /sim/object_poses shows the palm at target, then settle s more.
+
+        At target: within tolerance m and turn_tolerance rad. Timed by the samples'
+        stamps, not by this client's clock: the clock of a client that fell behind
+        the simulator is stale, and a wait measured from it ends early.
+        """
+        arrival = []
+
+        def arrived() -> bool:
+            with self._lock:
+                palm, stamp = self._object_poses.get(ObjectPoses.PALM_ID), self._object_stamp
+            if palm is not None and not arrival \
+                    and np.linalg.norm(palm.position - target.position) <= tolerance \
+                    and (palm.rotation.inv() * target.rotation).magnitude() <= turn_tolerance:
+                arrival.append(stamp)
+            return bool(arrival)
+
+        self._wait(arrived, wall_timeout,
+                   f'the palm to reach {np.round(target.position, 4).tolist()} m')
+        self._wait(lambda: self._object_stamp >= arrival[0] + settle - _STAMP_TOLERANCE_S,
+                   wall_timeout, f'{settle:.2f} s of /sim/object_poses after the palm arrived')
 
     def record_poses(self, duration: float, wall_timeout: float = 60.0) -> tuple[float, list]:
         """(start, samples): every (stamp s, palm pose, object poses) over the next duration s.

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 # Experiment A offset levels: key, Table II label, PIOPE fractions (x, y), sign patterns.
 # The paper's four trials per level are its +- signs and repeats.
@@ -119,8 +120,11 @@ def max_relative_displacement(palm_poses, object_poses) -> float:
         raise ValueError(f'{len(palm_poses)} palm poses but {len(object_poses)} object poses')
     if not palm_poses:
         return float('nan')
-    relative = np.array([palm.inverse().transform_points(obj.position)
-                         for palm, obj in zip(palm_poses, object_poses)])
+    palm_positions = np.array([palm.position for palm in palm_poses])
+    palm_rotations = Rotation.from_quat([palm.quaternion for palm in palm_poses])
+    object_positions = np.array([obj.position for obj in object_poses])
+    # One vectorised rotation: the hold's 500 samples one by one took 25 ms or more.
+    relative = palm_rotations.apply(object_positions - palm_positions, inverse=True)
     return float(np.max(np.linalg.norm(relative - relative[0], axis=1)))
 
 

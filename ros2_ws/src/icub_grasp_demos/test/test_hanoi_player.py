@@ -55,6 +55,9 @@ class FakeGraph:
             if self.recording is not None:
                 self.recording.append((self.time, self.palm_command, dict(self.poses)))
 
+    def wait_palm_settled(self, target, tolerance, turn_tolerance, settle, wall_timeout=30.0):
+        self.sleep(settle)          # a perfect arm: there when its travel time is over
+
     def object_poses(self, wall_timeout=10.0):
         return dict(self.poses)
 

@@ -282,26 +282,29 @@ class HandSimulator:
         """Advance one control period (config.control_period s) and sample the sensors.
 
         motor_targets (8,) rad, if given, replaces the set-points first (see
-        set_motor_targets). step_callback(sim_time) runs every callback_every
-        physics steps (e.g. to publish /clock). Should the physics diverge, the
-        scene is reset (see reset) and self.diverged counts it.
+        set_motor_targets). step_callback(sim_time), e.g. publishing /clock, runs
+        once every callback_every physics steps, *before* them, with the time they
+        reach (at most the period's end): a listener answering the clock then works
+        while this period is computed. Should the physics diverge, the scene is
+        reset (see reset) and self.diverged counts it.
         """
         if motor_targets is not None:
             self.set_motor_targets(motor_targets)
         dt = self.model.opt.timestep
         divergences = self._divergences()
         start = self._steps
+        end = start + self._steps_per_period
         taxel_force_sum = np.zeros_like(self._taxel_forces)
-        for step in range(1, self._steps_per_period + 1):
+        for step in range(start, end):
+            if step_callback is not None and step % callback_every == 0:
+                step_callback(min(step + callback_every, end) * dt)
             if self._setpoints_moving:
                 self._advance_setpoints(dt)
             if self._base_moving:
                 self._advance_base(dt)
             mujoco.mj_step(self.model, self.data)
             taxel_force_sum += self._pad_taxel_forces()
-            if step_callback is not None and step % callback_every == 0:
-                step_callback((start + step) * dt)
-        self._steps = start + self._steps_per_period
+        self._steps = end
         if self._divergences() != divergences:
             # MuJoCo reset its data after a divergence: restart the scene from its
             # initial state instead, keeping sim time monotonic.

@@ -48,6 +48,23 @@ def test_position_command_moves_the_motors(sim):
     np.testing.assert_allclose(sim.motor_positions(), target, atol=0.02)
 
 
+@pytest.mark.parametrize('every, announced', [
+    (1, [0.002 * k for k in range(1, 11)]),        # /clock every physics step
+    (10, [0.02]),                                  # once per control period
+    (4, [0.008, 0.016, 0.02]),                     # never past the period's end
+])
+def test_the_step_callback_announces_a_time_before_the_steps_that_reach_it(
+        sim, every, announced):
+    calls = []
+    sim.step_control_period(step_callback=lambda t: calls.append((t, sim.time)),
+                            callback_every=every)
+    np.testing.assert_allclose([t for t, _ in calls], announced, atol=1e-12)
+    # At each call the physics is still where the previous call's steps left it.
+    np.testing.assert_allclose([now for _, now in calls],
+                               [0.0] + [t for t, _ in calls[:-1]], atol=1e-12)
+    assert sim.time == pytest.approx(0.02)
+
+
 def test_base_moves_with_bounded_speed_and_acceleration_to_the_target(hand):
     sim = HandSimulator(hand, SimConfig(base_linear_speed=0.1, base_linear_acceleration=1.0))
     start, _ = sim.base_pose()

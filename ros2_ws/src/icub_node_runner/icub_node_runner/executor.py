@@ -227,7 +227,10 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                 waitables = []
                 for waitable, node in cache.waitables:
                     if _executable(waitable, free_groups):
-                        waitable.__enter__()
+                        try:
+                            waitable.__enter__()
+                        except InvalidHandle:   # destroyed in another thread meanwhile
+                            continue
                         entered.append(waitable)
                         waitable.add_to_wait_set(wait_set)
                         waitables.append((waitable, node))
