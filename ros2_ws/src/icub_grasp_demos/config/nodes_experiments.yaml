@@ -10,9 +10,9 @@ hand_sim:
                                        # takes it best-effort) stalls the loop this long
     clock_period_s: 0.02               # s of sim time between /clock messages
     position_error_m: [0.0, 0.0, 0.0]  # m, e_p half-widths: none in Experiments A and B
-    base_linear_speed: 0.2             # m/s, stand-in arm
-    base_linear_acceleration: 2.0      # m/s^2: the 5 cm lift in 0.35 s
-    base_angular_speed: 2.0            # rad/s: the approach turns the palm by 0.7 rad
+    base_linear_speed: 0.2             # m/s, stand-in arm (acceleration as hand_sim.yaml:
+                                       # the lift's 1 m/s^2 is what the holds were judged at)
+    base_angular_speed: 2.0            # rad/s: the approach turns the open hand by 0.7 rad
     base_angular_acceleration: 10.0    # rad/s^2
     seed: 1
     initial_base_position: [0.0, 0.0, 0.15]      # m
