@@ -193,9 +193,7 @@ class Grasper:
 
         The arrival is seen in the ground truth (as iCub's checkMotionDone reports it).
         """
-        previous = self.palm()
-        distance = float(np.linalg.norm(pose.position - previous.position))
-        turn = float((previous.rotation.inv() * pose.rotation).magnitude())
+        distance, turn = self.palm().offset_to(pose)
         self.client.command_palm(pose)
         # The arm's error may lengthen the path by up to twice its largest 3D size.
         distance += 2.0 * np.sqrt(3.0) * self.arm_error

@@ -214,9 +214,10 @@ class NodeClient:
         def arrived() -> bool:
             with self._lock:
                 palm, stamp = self._object_poses.get(ObjectPoses.PALM_ID), self._object_stamp
-            if palm is not None and not arrival \
-                    and np.linalg.norm(palm.position - target.position) <= tolerance \
-                    and (palm.rotation.inv() * target.rotation).magnitude() <= turn_tolerance:
+            if palm is None:
+                return False
+            distance, turn = palm.offset_to(target)
+            if distance <= tolerance and turn <= turn_tolerance:
                 arrival.append(stamp)
             return bool(arrival)
 

@@ -52,6 +52,11 @@ class Pose:
         return self.rotation.apply(np.asarray(points, dtype=float).reshape(-1, 3)).reshape(
             np.shape(points)) + self.position
 
+    def offset_to(self, other: 'Pose') -> tuple[float, float]:
+        """(distance m, angle rad) from this pose to other."""
+        return (float(np.linalg.norm(other.position - self.position)),
+                float((self.rotation.inv() * other.rotation).magnitude()))
+
     def translated(self, offset) -> 'Pose':
         """This pose moved by offset (3,) m in the parent frame."""
         return Pose.of(self.position + np.asarray(offset, dtype=float), self.quaternion)

@@ -53,3 +53,11 @@ def test_predicted_contacts_of_the_nearest_sample():
     plan = Plan(preset('cube'), result, 1.0, False)
     np.testing.assert_allclose(plan.sample_contacts([0.005, 0.0, 0.0])[:, 0], [3, 4, 5])
     np.testing.assert_allclose(plan.sample_contacts([0.0, 0.001, 0.0])[:, 0], [0, 1, 2])
+
+
+def test_offset_to_gives_the_distance_and_the_turn_between_two_poses():
+    start = yaw_pose([0.0, 0.0, 0.1], 0.2)
+    distance, turn = start.offset_to(yaw_pose([0.03, 0.04, 0.1], -0.3))
+    assert distance == pytest.approx(0.05)
+    assert turn == pytest.approx(0.5)
+    assert start.offset_to(start) == pytest.approx((0.0, 0.0))

@@ -51,6 +51,16 @@ def _executable(entity, free_groups: dict) -> bool:
     return free
 
 
+def _enter(handle, entered: list) -> bool:
+    """Mark handle in use for a wait (added to entered); False if it was destroyed."""
+    try:
+        handle.__enter__()
+    except InvalidHandle:     # destroyed in another thread since the entities were listed
+        return False
+    entered.append(handle)
+    return True
+
+
 class _WaitSetCache:
     """The nodes' entities with their handles, rcl pointers back to them, and a wait set."""
 
@@ -200,14 +210,8 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                                   ('service', wait_set.add_service),
                                   ('timer', wait_set.add_timer)):
                     for entity, handle in cache.handles[kind]:
-                        if not _executable(entity, free_groups):
-                            continue
-                        try:
-                            handle.__enter__()
-                        except InvalidHandle:
-                            continue
-                        entered.append(handle)
-                        add(handle)
+                        if _executable(entity, free_groups) and _enter(handle, entered):
+                            add(handle)
                 if timeout_timer is not None:
                     timeout_timer.handle.__enter__()
                     entered.append(timeout_timer.handle)
@@ -218,20 +222,11 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                         gc.trigger()   # retrigger one triggered but not handled (as rclpy)
                 guards += executor_guards
                 for gc in guards:
-                    try:
-                        gc.handle.__enter__()
-                    except InvalidHandle:
-                        continue
-                    entered.append(gc.handle)
-                    wait_set.add_guard_condition(gc.handle)
+                    if _enter(gc.handle, entered):
+                        wait_set.add_guard_condition(gc.handle)
                 waitables = []
                 for waitable, node in cache.waitables:
-                    if _executable(waitable, free_groups):
-                        try:
-                            waitable.__enter__()
-                        except InvalidHandle:   # destroyed in another thread meanwhile
-                            continue
-                        entered.append(waitable)
+                    if _executable(waitable, free_groups) and _enter(waitable, entered):
                         waitable.add_to_wait_set(wait_set)
                         waitables.append((waitable, node))
                 self._context.handle.__enter__()
