@@ -155,6 +155,7 @@ class Grasper:
                                     arm['initial_base_orientation'])
         self._plans: dict[str, Plan] = {}
         self._grasping = False          # the controller holds (or stopped) a grasp: open first
+        self._opening = None            # the open signal's pending answer (NodeClient.start_open)
 
     def plan(self, preset: ObjectPreset, log=print) -> Plan:
         """The plan for preset at its nominal pose; planned once, then from this cache."""
@@ -204,8 +205,9 @@ class Grasper:
             self.settings.arrival_turn_tolerance, self.settings.settle_time)
 
     def approach(self, palm_grasp: Pose) -> None:
-        """Pre-grasp above the grasp pose, then descend to it."""
+        """Pre-grasp above the grasp pose, then, once the hand is open, descend to it."""
         self.move_palm(palm_grasp.translated([0.0, 0.0, self.settings.approach_height]))
+        self._wait_open()
         self.move_palm(palm_grasp)
 
     def execute(self, plan: Plan | None, strategy: int) -> ExecuteGrasp.Result:
@@ -275,21 +277,31 @@ class Grasper:
                             execute_time)
 
     def new_scene(self, objects) -> None:
-        """Replace the scene's objects, then end the controller's last grasp.
+        """Replace the scene's objects; the hand opens from the last grasp meanwhile.
 
-        The simulator restarts the hand open at its initial pose, but until the
-        open signal the controller still commands the last grasp's set-points; the
-        open then ramps them back at its open_speed (about 1.2 s of sim time after
-        a grasp), with the fingers clear of the new scene's objects.
+        The open signal goes first and approach waits for its end only before it
+        descends: the controller's return to the open posture runs while the simulator
+        changes the scene and while the arm moves to the next pre-grasp pose. (The
+        object released goes with the old scene; the simulator restarts the hand at its
+        initial posture, from which the thumb's opposition motor turns back to the angle
+        that the open posture keeps: about 0.9 s of sim time after a cube grasp.)
         """
+        if self._grasping:
+            self._opening = self.client.start_open()
+            self._grasping = False
         self.client.set_scene(objects)
-        self.finish()
 
     def finish(self) -> None:
-        """Send the open signal if the controller still holds (or stopped) a grasp."""
+        """Open the hand if the controller still holds (or stopped) a grasp; wait until open."""
         if self._grasping:
-            self.client.open_hand()
+            self._opening = self.client.start_open()
             self._grasping = False
+        self._wait_open()
+
+    def _wait_open(self) -> None:
+        if self._opening is not None:
+            opening, self._opening = self._opening, None
+            self.client.wait_open(opening)
 
     def release(self, retreat_height: float | None = None) -> None:
         """Open the hand (the controller's open signal), then move the palm up."""

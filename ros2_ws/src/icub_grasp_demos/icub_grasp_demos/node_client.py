@@ -289,15 +289,21 @@ class NodeClient:
 
     # Services --------------------------------------------------------------------------
 
-    def _call(self, client, request, wall_timeout: float, name: str):
+    def _request(self, client, request, wall_timeout: float, name: str) -> Future:
         if not client.wait_for_service(timeout_sec=wall_timeout):
             raise NodeError(f'service {name} is not available')
-        future = client.call_async(request)
+        return client.call_async(request)
+
+    def _answer(self, future: Future, wall_timeout: float, name: str):
         self._wait(future.done, wall_timeout, f'the answer of {name}')
         response = future.result()
         if hasattr(response, 'success') and not response.success:
             raise NodeError(f'{name} failed: {response.message}')
         return response
+
+    def _call(self, client, request, wall_timeout: float, name: str):
+        return self._answer(self._request(client, request, wall_timeout, name), wall_timeout,
+                            name)
 
     def set_scene(self, objects, wall_timeout: float = 30.0) -> None:
         """Replace the scene's objects (SceneObject messages); the hand restarts open."""
@@ -310,9 +316,17 @@ class NodeClient:
         self.sleep(SCENE_CHANGE_S)
 
     def open_hand(self, wall_timeout: float = 30.0) -> str:
-        """The controller's open signal; returns its message."""
-        return self._call(self._open, Trigger.Request(), wall_timeout,
-                          '/grasp_controller/open').message
+        """The controller's open signal; returns its message once the hand is open."""
+        return self.wait_open(self.start_open(wall_timeout), wall_timeout)
+
+    def start_open(self, wall_timeout: float = 30.0) -> Future:
+        """Send the controller's open signal; wait_open(returned) waits for the hand open."""
+        return self._request(self._open, Trigger.Request(), wall_timeout,
+                             '/grasp_controller/open')
+
+    def wait_open(self, opening: Future, wall_timeout: float = 30.0) -> str:
+        """The message of an open signal that start_open sent, once the hand is open."""
+        return self._answer(opening, wall_timeout, '/grasp_controller/open').message
 
     def parameters(self, node_name: str, names, wall_timeout: float = 10.0) -> dict:
         """Current values of parameters of another node, by name."""

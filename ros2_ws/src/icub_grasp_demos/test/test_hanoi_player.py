@@ -7,7 +7,8 @@ from icub_grasp_planner.objects import preset
 import numpy as np
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-from icub_grasp_demos.grasping import nominal_object_in_palm
+from icub_grasp_demos.grasping import (grasp_palm_pose, GraspSettings, Grasper,
+                                       nominal_object_in_palm, scene_object)
 from icub_grasp_demos.hanoi_player import parse_args, play
 from icub_grasp_demos.poses import object_in_palm, Pose
 
@@ -28,6 +29,7 @@ class FakeGraph:
         self.grasp_reach = grasp_reach
         self.drop_on_carry = drop_on_carry
         self.snapshots = []
+        self.calls = []             # the open signals, scene changes and palm commands
 
     # The parts of NodeClient the demos use.
     def wait_ready(self, timeout):
@@ -44,6 +46,7 @@ class FakeGraph:
         return {name: values[name] for name in names}
 
     def set_scene(self, objects):
+        self.calls.append('set_scene')
         self.poses = {o.id: Pose.of([o.pose.position.x, o.pose.position.y, o.pose.position.z])
                       for o in objects}
         self.sizes = {o.id: (o.size.x, o.size.z) for o in objects}
@@ -65,6 +68,7 @@ class FakeGraph:
         return self.palm_command, dict(self.poses)     # a perfect arm
 
     def command_palm(self, pose):
+        self.calls.append(f'palm z {pose.position[2]:.3f}')
         self.palm_command = pose
         if self.held and self.drop_on_carry and \
                 np.linalg.norm(pose.position[:2] - self.grasped_at) > 0.05:
@@ -106,8 +110,16 @@ class FakeGraph:
         self.poses[name] = Pose.of([*pose.position[:2], support + height / 2])
 
     def open_hand(self):
+        return self.wait_open(self.start_open())
+
+    def start_open(self):
+        self.calls.append('start_open')
         if self.held:
             self._release()
+        return 'opening'
+
+    def wait_open(self, opening):
+        self.calls.append(f'wait_open {opening}')
         return 'opened'
 
     def fingers_in_contact(self):
@@ -142,6 +154,26 @@ def test_a_game_of_four_blocks_moves_the_tower(tmp_path, capsys):
     output = capsys.readouterr().out
     assert output.count('[hanoi] game 1 move') == 15
     assert (tmp_path / 'report.md').read_text().startswith('# Towers of Hanoi: 15/15')
+
+
+def test_the_hand_opens_while_the_next_scene_is_set_and_before_the_descent():
+    graph = FakeGraph()
+    grasper = Grasper(graph, GraspSettings(hold_time=0.1))
+    block = preset('hanoi_1')
+    true_pose = Pose.of([0.0, 0.13, block.height / 2])
+    grasper.new_scene([scene_object('hanoi_1', block, true_pose)])
+    plan = grasper.plan(block)
+    assert grasper.grasp(block, 'hanoi_1', true_pose, plan, measure=False).judgement.success
+    graph.calls.clear()
+    grasper.new_scene([scene_object('hanoi_1', block, true_pose)])
+    grasper.approach(grasp_palm_pose(block, true_pose))
+    hover, descent = (f'palm z {z:.3f}' for z in (
+        grasp_palm_pose(block, true_pose).position[2] + grasper.settings.approach_height,
+        grasp_palm_pose(block, true_pose).position[2]))
+    assert graph.calls == ['start_open', 'set_scene', hover, 'wait_open opening', descent]
+    graph.calls.clear()
+    grasper.finish()                # nothing held since the last open: nothing to send
+    assert graph.calls == []
 
 
 def test_a_dropped_block_stops_the_game(tmp_path):

@@ -201,7 +201,7 @@ class HandSimulator:
         self._base_speed = 0.0          # m/s along the path to the target
         self._base_turn_speed = 0.0     # rad/s
         mujoco.mj_forward(self.model, self.data)
-        self._taxel_forces = self._pad_taxel_forces()
+        self._taxel_forces = self._spread_over_taxels([self._pad_contacts()])
         self._tactile = self.tactile_model.read(self._taxel_forces)
 
     # Commands --------------------------------------------------------------------------
@@ -294,7 +294,7 @@ class HandSimulator:
         divergences = self._divergences()
         start = self._steps
         end = start + self._steps_per_period
-        taxel_force_sum = np.zeros_like(self._taxel_forces)
+        pad_contacts = []
         for step in range(start, end):
             if step_callback is not None and step % callback_every == 0:
                 step_callback(min(step + callback_every, end) * dt)
@@ -303,7 +303,7 @@ class HandSimulator:
             if self._base_moving:
                 self._advance_base(dt)
             mujoco.mj_step(self.model, self.data)
-            taxel_force_sum += self._pad_taxel_forces()
+            pad_contacts.append(self._pad_contacts())
         self._steps = end
         if self._divergences() != divergences:
             # MuJoCo reset its data after a divergence: restart the scene from its
@@ -313,27 +313,25 @@ class HandSimulator:
             return
         self.data.time = self._steps * dt
         # The pad's silicone and the sensor's sampling average the period's forces.
-        self._taxel_forces = taxel_force_sum / self._steps_per_period
+        self._taxel_forces = self._spread_over_taxels(pad_contacts)
         self._tactile = self.tactile_model.read(self._taxel_forces)
 
-    def _pad_taxel_forces(self) -> np.ndarray:
-        """Normal force (3, 12) N on each taxel from the pads' contacts at this step.
+    def _pad_contacts(self) -> tuple | None:
+        """The pads' contacts at this step, or None if no pad touches anything.
 
-        Each contact's normal force spreads over the taxels with a Gaussian of its
-        distance to them (the silicone's spread, ModelOptions.taxel_spread), so that
-        the reading does not depend on where MuJoCo puts the contact point.
+        Finger indices (n,), normal forces (n,) N, positions (n, 3) m in their
+        fingertip's frame.
         """
-        forces = np.zeros((len(self._pad_geoms), len(self.hand.fingertip.taxel_positions)))
         count = self.data.ncon
         if count == 0:
-            return forces
+            return None
         contacts = self.data.contact
         geoms = contacts.geom[:count]
         rows = contacts.efc_address[:count]
         pads = np.maximum(self._pad_of_geom[geoms[:, 0]], self._pad_of_geom[geoms[:, 1]])
         touching = np.flatnonzero((pads >= 0) & (rows >= 0))
         if touching.size == 0:
-            return forces
+            return None
         fingers = pads[touching]
         bodies = self._pad_bodies[fingers]
         # With elliptic cones the first constraint row of a contact is its normal force.
@@ -341,11 +339,25 @@ class HandSimulator:
         rotations = self.data.xmat[bodies].reshape(-1, 3, 3)
         local = np.einsum('ni,nij->nj', contacts.pos[touching] - self.data.xpos[bodies],
                           rotations)
+        return fingers, normal, local
+
+    def _spread_over_taxels(self, pad_contacts: list) -> np.ndarray:
+        """Normal force (3, 12) N on each taxel, averaged over the steps' pad contacts.
+
+        Each contact's normal force spreads over the taxels with a Gaussian of its
+        distance to them (the silicone's spread, ModelOptions.taxel_spread), so that
+        the reading does not depend on where MuJoCo puts the contact point.
+        """
+        forces = np.zeros((len(self._pad_geoms), len(self.hand.fingertip.taxel_positions)))
+        touching = [contacts for contacts in pad_contacts if contacts is not None]
+        if not touching:
+            return forces
+        fingers, normal, local = (np.concatenate(parts) for parts in zip(*touching))
         distance2 = np.sum((local[:, None, :] - self.hand.fingertip.taxel_positions) ** 2,
                            axis=-1)
         spread = self.config.model.taxel_spread
         np.add.at(forces, fingers, normal[:, None] * np.exp(-distance2 / (2.0 * spread ** 2)))
-        return forces
+        return forces / len(pad_contacts)
 
     def _divergences(self) -> int:
         return sum(int(self.data.warning[w].number) for w in _DIVERGENCE_WARNINGS)
