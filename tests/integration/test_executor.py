@@ -211,6 +211,65 @@ def test_an_event_handler_destroyed_while_still_listed_is_skipped(ros_domain):
     assert received[0].data == 'after'
 
 
+def _subscription_with_event_handlers(node, topic, received):
+    return node.create_subscription(
+        String, topic, received.append, QoSProfile(depth=1,
+                                                   reliability=ReliabilityPolicy.RELIABLE),
+        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=received.append))
+
+
+def test_an_event_handler_destroyed_while_the_wait_set_is_built_is_skipped(ros_domain):
+    # The next window: the other thread's destroy lands after the executor entered the
+    # handler, before it adds the handler to the wait set (which enters its handle again).
+    node = Node(f'executor_test_{next(_NODE_NUMBERS)}')
+    executor = CachedWaitSetExecutor()
+    executor.add_node(node)
+    received = []
+    subscription = _subscription_with_event_handlers(node, 'executor_test_adding', received)
+    for handler in subscription.event_handlers:
+        def destroyed_then_added(wait_set, handler=handler, add=handler.add_to_wait_set):
+            handler.destroy()
+            add(wait_set)
+        handler.add_to_wait_set = destroyed_then_added
+    publisher = node.create_publisher(String, 'executor_test_adding', 10)
+    try:
+        spin_until(executor, lambda: publisher.get_subscription_count())
+        publisher.publish(String(data='after'))
+        spin_until(executor, lambda: received)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+    assert received[0].data == 'after'
+
+
+def test_an_event_handler_destroyed_after_its_event_is_ready_is_skipped(ros_domain):
+    # The last window: the event is ready, and the handler is destroyed before its data
+    # is taken. The event's callback is not called; spinning goes on.
+    node = Node(f'executor_test_{next(_NODE_NUMBERS)}')
+    executor = CachedWaitSetExecutor()
+    executor.add_node(node)
+    received = []
+    subscription = _subscription_with_event_handlers(node, 'executor_test_taking', received)
+    destroyed = []
+    for handler in subscription.event_handlers:
+        def ready_then_destroyed(wait_set, handler=handler, is_ready=handler.is_ready):
+            ready = is_ready(wait_set)
+            if ready:
+                handler.destroy()
+                destroyed.append(handler)
+            return ready
+        handler.is_ready = ready_then_destroyed
+    node.create_publisher(String, 'executor_test_taking',
+                          QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    try:
+        spin_until(executor, lambda: destroyed)
+        executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+    assert received == []
+
+
 def test_subscriptions_made_and_destroyed_from_another_thread_while_it_spins(spin):
     # The demo client's reads: subscribe for one message, destroy, again, from its main
     # thread while the executor waits on the node's entities in its own.

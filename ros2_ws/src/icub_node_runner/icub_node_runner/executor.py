@@ -164,6 +164,13 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
         timer.handle.call_timer()
         return ()
 
+    def _take_waitable(self, waitable):
+        """As rclpy's, but nothing to do for a waitable destroyed since it was ready."""
+        try:
+            return super()._take_waitable(waitable)
+        except InvalidHandle:   # a QoS event handler destroyed in another thread
+            return None
+
     def _handler(self, entity, node, take_arguments: Callable, take: Callable):
         if inspect.iscoroutinefunction(entity.callback):
             return self._make_handler(entity, node, take)
@@ -227,7 +234,10 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                 waitables = []
                 for waitable, node in cache.waitables:
                     if _executable(waitable, free_groups) and _enter(waitable, entered):
-                        waitable.add_to_wait_set(wait_set)
+                        try:
+                            waitable.add_to_wait_set(wait_set)
+                        except InvalidHandle:   # destruction requested since it was entered
+                            continue
                         waitables.append((waitable, node))
                 self._context.handle.__enter__()
                 entered.append(self._context.handle)
