@@ -29,7 +29,8 @@ grasp_controller:
     contacts_timeout: 0.5              # s (node clock): longest gap between /hand/contacts
     stale_wall_timeout: 2.0            # s (wall): longest gap of /hand/contacts or the clock
     force_settle_time: 0.6             # s: a longer settled grasp holds through the 10 s test
-    open_speed: 3.0                    # rad/s: the hand opens in a new scene, nothing to release
+    open_speed: 3.0                    # rad/s: the open overlaps the next scene's set-up, which
+                                       # removes what the hand releases
 # The planner keeps no time of the simulation (its budget is wall-clock time, its
 # markers are stamped 0 = the latest transform): on sim time it would wake on every
 # /clock message, and its multi-threaded executor spent half a core doing so.
