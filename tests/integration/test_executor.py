@@ -22,15 +22,26 @@ EXECUTORS = [SingleThreadedExecutor, CachedWaitSetExecutor]
 WAIT_S = 10.0
 
 
-@pytest.fixture(params=EXECUTORS, ids=lambda cls: cls.__name__)
-def spin(ros_domain, request):
-    """(node, executor) of a fresh node on the executor under test; both cleaned up."""
+def _node_on(executor_class):
+    """(node, executor) of a fresh node on a new executor_class; both cleaned up after."""
     node = Node(f'executor_test_{next(_NODE_NUMBERS)}')
-    executor = request.param()
+    executor = executor_class()
     executor.add_node(node)
     yield node, executor
     executor.shutdown(timeout_sec=1.0)
     node.destroy_node()
+
+
+@pytest.fixture(params=EXECUTORS, ids=lambda cls: cls.__name__)
+def spin(ros_domain, request):
+    """(node, executor) of a fresh node on the executor under test; both cleaned up."""
+    yield from _node_on(request.param)
+
+
+@pytest.fixture
+def cached_spin(ros_domain):
+    """(node, executor) on CachedWaitSetExecutor alone, for what rclpy's fails at."""
+    yield from _node_on(CachedWaitSetExecutor)
 
 
 def spin_until(executor, condition, timeout=WAIT_S):
@@ -185,14 +196,12 @@ def test_a_qos_event_reaches_its_callback(spin):
     assert incompatible[0].total_count >= 1
 
 
-def test_an_event_handler_destroyed_while_still_listed_is_skipped(ros_domain):
+def test_an_event_handler_destroyed_while_still_listed_is_skipped(cached_spin):
     # The window of a subscription destroyed in another thread while the executor
     # prepares its wait: the QoS event handler's handle is gone, but the executor
     # listed the handler already. (rclpy 7.1's own executor raises InvalidHandle here:
     # it skips entering the handler but then adds it to the wait set.)
-    node = Node(f'executor_test_{next(_NODE_NUMBERS)}')
-    executor = CachedWaitSetExecutor()
-    executor.add_node(node)
+    node, executor = cached_spin
     received = []
     subscription = node.create_subscription(
         String, 'executor_test_destroyed_event', received.append, 10,
@@ -203,11 +212,7 @@ def test_an_event_handler_destroyed_while_still_listed_is_skipped(ros_domain):
         handler.destroy()
     spin_until(executor, lambda: publisher.get_subscription_count())
     publisher.publish(String(data='after'))
-    try:
-        spin_until(executor, lambda: received)
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
+    spin_until(executor, lambda: received)
     assert received[0].data == 'after'
 
 
@@ -218,12 +223,10 @@ def _subscription_with_event_handlers(node, topic, received):
         event_callbacks=SubscriptionEventCallbacks(incompatible_qos=received.append))
 
 
-def test_an_event_handler_destroyed_while_the_wait_set_is_built_is_skipped(ros_domain):
+def test_an_event_handler_destroyed_while_the_wait_set_is_built_is_skipped(cached_spin):
     # The next window: the other thread's destroy lands after the executor entered the
     # handler, before it adds the handler to the wait set (which enters its handle again).
-    node = Node(f'executor_test_{next(_NODE_NUMBERS)}')
-    executor = CachedWaitSetExecutor()
-    executor.add_node(node)
+    node, executor = cached_spin
     received = []
     subscription = _subscription_with_event_handlers(node, 'executor_test_adding', received)
     for handler in subscription.event_handlers:
@@ -232,22 +235,16 @@ def test_an_event_handler_destroyed_while_the_wait_set_is_built_is_skipped(ros_d
             add(wait_set)
         handler.add_to_wait_set = destroyed_then_added
     publisher = node.create_publisher(String, 'executor_test_adding', 10)
-    try:
-        spin_until(executor, lambda: publisher.get_subscription_count())
-        publisher.publish(String(data='after'))
-        spin_until(executor, lambda: received)
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
+    spin_until(executor, lambda: publisher.get_subscription_count())
+    publisher.publish(String(data='after'))
+    spin_until(executor, lambda: received)
     assert received[0].data == 'after'
 
 
-def test_an_event_handler_destroyed_after_its_event_is_ready_is_skipped(ros_domain):
+def test_an_event_handler_destroyed_after_its_event_is_ready_is_skipped(cached_spin):
     # The last window: the event is ready, and the handler is destroyed before its data
     # is taken. The event's callback is not called; spinning goes on.
-    node = Node(f'executor_test_{next(_NODE_NUMBERS)}')
-    executor = CachedWaitSetExecutor()
-    executor.add_node(node)
+    node, executor = cached_spin
     received = []
     subscription = _subscription_with_event_handlers(node, 'executor_test_taking', received)
     destroyed = []
@@ -261,12 +258,8 @@ def test_an_event_handler_destroyed_after_its_event_is_ready_is_skipped(ros_doma
         handler.is_ready = ready_then_destroyed
     node.create_publisher(String, 'executor_test_taking',
                           QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-    try:
-        spin_until(executor, lambda: destroyed)
-        executor.spin_once(timeout_sec=0.05)
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
+    spin_until(executor, lambda: destroyed)
+    executor.spin_once(timeout_sec=0.05)
     assert received == []
 
 

@@ -286,17 +286,19 @@ class Grasper:
         initial posture, from which the thumb's opposition motor turns back to the angle
         that the open posture keeps: about 0.9 s of sim time after a cube grasp.)
         """
-        if self._grasping:
-            self._opening = self.client.start_open()
-            self._grasping = False
+        self._start_open()
         self.client.set_scene(objects)
 
     def finish(self) -> None:
         """Open the hand if the controller still holds (or stopped) a grasp; wait until open."""
+        self._start_open()
+        self._wait_open()
+
+    def _start_open(self) -> None:
+        """Send the open signal if the controller still holds (or stopped) a grasp."""
         if self._grasping:
             self._opening = self.client.start_open()
             self._grasping = False
-        self._wait_open()
 
     def _wait_open(self) -> None:
         if self._opening is not None:

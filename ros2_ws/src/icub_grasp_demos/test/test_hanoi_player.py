@@ -166,10 +166,10 @@ def test_the_hand_opens_while_the_next_scene_is_set_and_before_the_descent():
     assert grasper.grasp(block, 'hanoi_1', true_pose, plan, measure=False).judgement.success
     graph.calls.clear()
     grasper.new_scene([scene_object('hanoi_1', block, true_pose)])
-    grasper.approach(grasp_palm_pose(block, true_pose))
+    palm_grasp = grasp_palm_pose(block, true_pose)
+    grasper.approach(palm_grasp)
     hover, descent = (f'palm z {z:.3f}' for z in (
-        grasp_palm_pose(block, true_pose).position[2] + grasper.settings.approach_height,
-        grasp_palm_pose(block, true_pose).position[2]))
+        palm_grasp.position[2] + grasper.settings.approach_height, palm_grasp.position[2]))
     assert graph.calls == ['start_open', 'set_scene', hover, 'wait_open opening', descent]
     graph.calls.clear()
     grasper.finish()                # nothing held since the last open: nothing to send
