@@ -58,12 +58,14 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
     assert all(palm is not None and 'cube' in objects for _, palm, objects in samples)
 
 
-def test_joint_and_contact_reads_subscribe_for_one_message_only(ros_node):
+def test_joint_and_contact_reads_take_the_first_message_stamped_since_the_call(ros_node):
+    clock = ros_node.create_publisher(Clock, '/clock', 10)
     joints = ros_node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
     contacts = ros_node.create_publisher(ContactState, '/hand/contacts', qos_profile_sensor_data)
     joint_msg = JointState(name=['r_index_proximal', 'r_index_distal'], position=[0.1, 0.2])
     contact_msg = ContactState(fingers=[FingerContact(finger='index', in_contact=True),
                                         FingerContact(finger='thumb', in_contact=False)])
+    joint_msg.header.stamp = contact_msg.header.stamp = stamp(4.98)
     publishing = threading.Event()
 
     def publish():
@@ -72,17 +74,32 @@ def test_joint_and_contact_reads_subscribe_for_one_message_only(ros_node):
             contacts.publish(contact_msg)
             time.sleep(0.01)
 
+    client = NodeClient('test_reads_client')
     streams = threading.Thread(target=publish)
     streams.start()
-    client = NodeClient('test_reads_client')
     try:
-        assert client.joint_positions() == {'r_index_proximal': 0.1, 'r_index_distal': 0.2}
-        assert client.fingers_in_contact() == ('index',)
+        def clock_at_5_s() -> bool:
+            clock.publish(Clock(clock=stamp(5.0)))
+            return client.now() == 5.0
+
+        assert _wait_until(clock_at_5_s, 10.0)
+        # The spinning node takes neither stream: their readers belong to a node of
+        # their own that no executor spins.
+        assert not {'/joint_states', '/hand/contacts'} & \
+            {subscription.topic_name for subscription in client.node.subscriptions}
+        read = []
+        reading = threading.Thread(target=lambda: read.append(
+            (client.joint_positions(), client.fingers_in_contact())))
+        reading.start()
+        time.sleep(0.3)
+        assert not read, 'a read returned a sample stamped before it began'
+        contact_msg.fingers[1].in_contact = True
+        joint_msg.position = [0.3, 0.4]
+        joint_msg.header.stamp = contact_msg.header.stamp = stamp(5.0)
+        reading.join(timeout=10.0)
+        assert read == [({'r_index_proximal': 0.3, 'r_index_distal': 0.4}, ('index', 'thumb'))]
         contact_msg.stale = True
         assert client.fingers_in_contact() == ()
-        # Between reads the client takes neither stream.
-        assert _wait_until(lambda: joints.get_subscription_count() == 0 and
-                           contacts.get_subscription_count() == 0, 10.0)
     finally:
         publishing.set()
         streams.join()

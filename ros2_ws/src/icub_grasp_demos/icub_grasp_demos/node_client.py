@@ -95,9 +95,18 @@ class NodeClient:
                              durability=qos_profile_sensor_data.durability)
         node.create_subscription(ObjectPoses, '/sim/object_poses', self._on_object_poses,
                                  streams)
-        # /hand/contacts and /joint_states are read a few times per grasp: each read
-        # subscribes for one message (see _next_message). Kept subscribed, the two 50 Hz
-        # streams took about half of this client's CPU, on two cores shared with the loop.
+        # /hand/contacts and /joint_states are read a few times per grasp, on a node that
+        # no executor spins: DDS keeps each topic's newest sample and Python takes one only
+        # when asked (see _message_since). Taken by the executor, the two 50 Hz streams
+        # cost about half of this client's CPU, on two cores shared with the loop; a
+        # subscription made per read waited 0.3-0.5 s of sim time for its discovery.
+        self._reader_node = Node(f'{name}_readers', start_parameter_services=False)
+        latest = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
+                            durability=qos_profile_sensor_data.durability)
+        self._readers = {topic: self._reader_node.create_subscription(
+                             msg_type, topic, lambda _: None, latest)
+                         for msg_type, topic in ((ContactState, '/hand/contacts'),
+                                                 (JointState, '/joint_states'))}
         self._base_publisher = node.create_publisher(PoseStamped, '/hand/base_pose_command', 10)
         self._set_scene = node.create_client(SetScene, '/sim/set_scene')
         self._snapshot = node.create_client(SaveSnapshot, '/sim/save_snapshot')
@@ -121,6 +130,7 @@ class NodeClient:
         """Stop spinning and destroy the node."""
         self._executor.shutdown(timeout_sec=2.0)
         self._thread.join(timeout=2.0)
+        self._reader_node.destroy_node()
         self.node.destroy_node()
 
     # Streams ---------------------------------------------------------------------------
@@ -175,30 +185,34 @@ class NodeClient:
         """Ground-truth world poses of every object, as scene_poses."""
         return self.scene_poses(wall_timeout)[1]
 
-    def _next_message(self, msg_type, topic: str, wall_timeout: float):
-        """The next message on a sensor-data topic, through a subscription made for it.
+    def _message_since(self, topic: str, since: float, wall_timeout: float):
+        """The first message on topic (a reader's) stamped at sim time since s or later."""
+        subscription = self._readers[topic]
+        taken = []
 
-        Sensor data is volatile: the first message delivered was published after this call.
-        """
-        received = []
-        subscription = self.node.create_subscription(msg_type, topic, received.append,
-                                                     qos_profile_sensor_data)
-        try:
-            self._wait(lambda: received, wall_timeout, f'a message on {topic}')
-        finally:
-            self.node.destroy_subscription(subscription)
-        return received[0]
+        def newer() -> bool:
+            with subscription.handle:
+                info = subscription.handle.take_message(subscription.msg_type,
+                                                        subscription.raw)
+            if info is not None:
+                stamp = info[0].header.stamp
+                if stamp.sec + stamp.nanosec * 1e-9 >= since - _STAMP_TOLERANCE_S:
+                    taken.append(info[0])
+            return bool(taken)
+
+        self._wait(newer, wall_timeout, f'a message on {topic}')
+        return taken[0]
 
     def fingers_in_contact(self, wall_timeout: float = 10.0) -> tuple[str, ...]:
         """Fingers the contact evaluator reports in contact now (none if its data is stale)."""
-        msg = self._next_message(ContactState, '/hand/contacts', wall_timeout)
+        msg = self._message_since('/hand/contacts', self.now(), wall_timeout)
         if msg.stale:
             return ()
         return tuple(f.finger for f in msg.fingers if f.in_contact)
 
     def joint_positions(self, wall_timeout: float = 10.0) -> dict[str, float]:
         """The hand's joint angles rad by joint name, from the next /joint_states."""
-        msg = self._next_message(JointState, '/joint_states', wall_timeout)
+        msg = self._message_since('/joint_states', self.now(), wall_timeout)
         return dict(zip(msg.name, msg.position))
 
     def wait_palm_settled(self, target: Pose, tolerance: float, turn_tolerance: float,
@@ -278,9 +292,9 @@ class NodeClient:
         remaining = max(0.1, deadline - time.monotonic())
         self._wait(lambda: self.now() > 0.0 and self._object_stamp >= 0.0, remaining,
                    '/clock and /sim/object_poses')
-        for msg_type, topic in ((ContactState, '/hand/contacts'), (JointState, '/joint_states')):
+        for topic in self._readers:
             self.waiting_for = topic
-            self._next_message(msg_type, topic, max(0.1, deadline - time.monotonic()))
+            self._message_since(topic, 0.0, max(0.1, deadline - time.monotonic()))
 
     def missing_nodes(self) -> list[str]:
         """Nodes of the graph that have not appeared yet."""
