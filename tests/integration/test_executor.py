@@ -264,8 +264,9 @@ def test_an_event_handler_destroyed_after_its_event_is_ready_is_skipped(cached_s
 
 
 def test_subscriptions_made_and_destroyed_from_another_thread_while_it_spins(spin):
-    # The demo client's reads: subscribe for one message, destroy, again, from its main
-    # thread while the executor waits on the node's entities in its own.
+    # A client that reads through a subscription made for one message (as the demo
+    # client did): subscribe, destroy, again, from its main thread while the executor
+    # waits on the node's entities in its own.
     node, executor = spin
     publisher = node.create_publisher(String, 'executor_test_churn', 10)
     node.create_timer(0.005, lambda: publisher.publish(String(data='sample')))

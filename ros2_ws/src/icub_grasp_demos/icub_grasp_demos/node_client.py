@@ -70,6 +70,11 @@ def call_on_executor(executor, call, *args) -> Future:
     return forwarded
 
 
+def _seconds(stamp) -> float:
+    """Sim time s of a builtin_interfaces/Time."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 def _pose_from_msg(msg) -> Pose:
     p, q = msg.position, msg.orientation
     return Pose.of([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
@@ -95,7 +100,7 @@ class NodeClient:
                              durability=qos_profile_sensor_data.durability)
         node.create_subscription(ObjectPoses, '/sim/object_poses', self._on_object_poses,
                                  streams)
-        # /hand/contacts and /joint_states are read a few times per grasp, on a node that
+        # /hand/contacts and /joint_states are read once per grasp each, on a node that
         # no executor spins: DDS keeps each topic's newest sample and Python takes one only
         # when asked (see _message_since). Taken by the executor, the two 50 Hz streams
         # cost about half of this client's CPU, on two cores shared with the loop; a
@@ -142,7 +147,7 @@ class NodeClient:
                 poses[object_id] = _pose_from_msg(pose)
             except ValueError:
                 continue
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = _seconds(msg.header.stamp)
         with self._lock:
             self._object_poses, self._object_stamp = poses, stamp
             if self._recording is not None and stamp >= self._recording_start:
@@ -194,10 +199,9 @@ class NodeClient:
             with subscription.handle:
                 info = subscription.handle.take_message(subscription.msg_type,
                                                         subscription.raw)
-            if info is not None:
-                stamp = info[0].header.stamp
-                if stamp.sec + stamp.nanosec * 1e-9 >= since - _STAMP_TOLERANCE_S:
-                    taken.append(info[0])
+            if info is not None and \
+                    _seconds(info[0].header.stamp) >= since - _STAMP_TOLERANCE_S:
+                taken.append(info[0])
             return bool(taken)
 
         self._wait(newer, wall_timeout, f'a message on {topic}')
@@ -211,7 +215,7 @@ class NodeClient:
         return tuple(f.finger for f in msg.fingers if f.in_contact)
 
     def joint_positions(self, wall_timeout: float = 10.0) -> dict[str, float]:
-        """The hand's joint angles rad by joint name, from the next /joint_states."""
+        """The hand's joint angles rad by joint name, from a /joint_states stamped since now."""
         msg = self._message_since('/joint_states', self.now(), wall_timeout)
         return dict(zip(msg.name, msg.position))
 
