@@ -83,10 +83,9 @@ def test_joint_and_contact_reads_take_the_first_message_stamped_since_the_call(r
             return client.now() == 5.0
 
         assert _wait_until(clock_at_5_s, 10.0)
-        # The spinning node takes neither stream: their readers belong to a node of
-        # their own that no executor spins.
-        assert not {'/joint_states', '/hand/contacts'} & \
-            {subscription.topic_name for subscription in client.node.subscriptions}
+        # The spinning node takes no stream, /clock included: their readers belong to a
+        # node of their own that no executor spins.
+        assert not list(client.node.subscriptions)
         read = []
         reading = threading.Thread(target=lambda: read.append(
             (client.joint_positions(), client.fingers_in_contact())))

@@ -5,10 +5,12 @@ import pathlib
 import signal
 import subprocess
 import sys
+import time
 
 from harness import SIGINT_GRACE_S
 import pytest
 
+DELIVERY_S = 0.3   # s (wall): ample for a local delivery
 PROBE = pathlib.Path(__file__).parent.parent / 'support' / 'stop_probe_node.py'
 
 
@@ -48,3 +50,32 @@ def test_a_bad_parameter_ends_with_code_2_and_the_reason(ros_domain):
     assert ended.returncode == 2, ended.stderr
     assert 'stop_probe_node.py: bad parameter: probe rejects its parameters' in ended.stderr
     assert 'Traceback' not in ended.stderr
+
+
+def test_a_topic_reader_holds_the_newest_samples_until_taken_and_never_calls_back(ros_node):
+    from icub_node_runner.readers import reader_node, TopicReader
+    from rclpy.qos import qos_profile_sensor_data
+    from std_msgs.msg import Int32
+
+    publisher = ros_node.create_publisher(Int32, '/reader_probe', qos_profile_sensor_data)
+    node = reader_node('test_reader_probe')
+    try:
+        assert node.get_name() == 'test_reader_probe_readers'
+        reader = TopicReader(node, Int32, '/reader_probe', depth=2)
+        deadline = time.monotonic() + 10.0
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert reader.take() is None
+        for value in (1, 2, 3):
+            publisher.publish(Int32(data=value))
+        time.sleep(DELIVERY_S)
+        assert [reader.take().data, reader.take().data] == [2, 3], \
+            'the reader holds the newest depth samples, oldest first'
+        assert reader.take() is None
+        for value in (4, 5):
+            publisher.publish(Int32(data=value))
+        time.sleep(DELIVERY_S)
+        assert reader.take_newest().data == 5
+        assert reader.take_newest() is None
+    finally:
+        node.destroy_node()

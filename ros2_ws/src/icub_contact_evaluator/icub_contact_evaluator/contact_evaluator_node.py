@@ -27,6 +27,7 @@ from icub_contact_evaluator.filters import IntervalHandling
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
+from icub_node_runner.readers import reader_node, TopicReader
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -119,12 +120,12 @@ class ContactEvaluatorNode(Node):
         self._publisher = (self.create_publisher(ContactState, '/hand/contacts',
                                                  qos_profile_sensor_data)
                            if publish_contacts else None)
-        self.create_subscription(JointState, '/joint_states', self._on_joint_states,
-                                 qos_profile_sensor_data)
-        self.create_subscription(JointState, '/hand/motor_states', self._on_motor_states,
-                                 qos_profile_sensor_data)
-        # Created last: the executor serves ready subscriptions in creation order, so the
-        # joint and motor states of the same instant are taken before the tactile sample.
+        # The joint and motor states are taken at each tactile sample, the newest of each
+        # (hand_sim publishes them before the tactile sample of the same instant): read
+        # on demand, they do not wake the executor twice more per sample.
+        self._reader_node = reader_node(self.get_name())
+        self._joint_reader = TopicReader(self._reader_node, JointState, '/joint_states')
+        self._motor_reader = TopicReader(self._reader_node, JointState, '/hand/motor_states')
         self.create_subscription(TactileArray, '/hand/tactile', self._on_tactile,
                                  qos_profile_sensor_data)
         self._watchdog = self.create_timer(self._stale_timeout, self._on_watchdog)
@@ -190,6 +191,10 @@ class ContactEvaluatorNode(Node):
                                       throttle_duration_sec=_LOG_THROTTLE_S)
             return
         self._last_tactile_time = self.get_clock().now()
+        if (joints := self._joint_reader.take_newest()) is not None:
+            self._on_joint_states(joints)
+        if (motors := self._motor_reader.take_newest()) is not None:
+            self._on_motor_states(motors)
         stamp_ns = stamp_to_ns(msg.header.stamp)
         late = self._late_inputs(stamp_ns)
         hall_known = self._distal_joints is not None and self._distal_motors is not None
@@ -215,6 +220,11 @@ class ContactEvaluatorNode(Node):
         if self._publisher is not None:
             self._publisher.publish(contact_state_msg(msg.header, self._finger_names, estimate,
                                                       stale=bool(late)))
+
+    def destroy_node(self) -> None:
+        """Destroy the readers' node, then this one."""
+        self._reader_node.destroy_node()
+        super().destroy_node()
 
     def _on_watchdog(self) -> None:
         """Publish stale states while /hand/tactile is silent: silence is never 'no contact'."""

@@ -2,9 +2,9 @@
 
 ``NodeClient`` talks to hand_sim (scene, stand-in arm, ground truth, snapshots),
 planner (/plan_grasp), grasp_controller (/execute_grasp, /grasp_controller/open)
-and contact_evaluator (/hand/contacts) through their public interfaces only. It
-runs on sim time; every wait is bounded in wall time and raises NodeError with
-the reason when it runs out.
+and contact_evaluator (/hand/contacts) through their public interfaces only. Its
+time is the simulator's: the newest /clock, taken when asked. Every wait is
+bounded in wall time and raises NodeError with the reason when it runs out.
 """
 
 import argparse
@@ -18,23 +18,27 @@ from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState, ObjectPoses
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_node_runner.executor import CachedWaitSetExecutor
+from icub_node_runner.readers import reader_node, TopicReader
 import numpy as np
 import rclpy
 from rcl_interfaces.srv import GetParameters
 from rclpy.action import ActionClient
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.qos import qos_profile_sensor_data, QoSProfile
+from rclpy.parameter import parameter_value_to_python
 from rclpy.task import Future
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from icub_grasp_demos.poses import Pose
 
 _POLL_S = 0.005                 # wall s between checks of a wait
+_LONGEST_POLL_S = 0.1           # wall s between checks of a wait for a far sim time
+_FASTEST_REAL_TIME_FACTOR = 25.0  # sim s per wall s the graph can run at (its loop: 4-15)
 _STAMP_TOLERANCE_S = 1e-6       # sim s: stamps are whole nanoseconds of float times
-STREAM_QUEUE_DEPTH = 50        # samples (1 s at 50 Hz) of /sim/object_poses kept for the client
+POSE_HISTORY_DEPTH = 250        # samples (5 s at 50 Hz) of /sim/object_poses held untaken
 SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
 NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
 
@@ -80,46 +84,50 @@ def _pose_from_msg(msg) -> Pose:
     return Pose.of([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
 
 
+def _poses_from_msg(msg: ObjectPoses) -> dict[str, Pose]:
+    """{id: pose} of an ObjectPoses message, leaving out invalid poses."""
+    poses = {}
+    for object_id, pose in zip(msg.object_ids, msg.poses):
+        try:
+            poses[object_id] = _pose_from_msg(pose)
+        except ValueError:
+            continue
+    return poses
+
+
 class NodeClient:
-    """Services, actions and topics of the node graph, on sim time, from a background spin."""
+    """Services and actions of the node graph from a background spin; its streams on demand."""
 
     def __init__(self, name: str):
-        self.node = Node(name, parameter_overrides=[Parameter('use_sim_time', value=True)])
+        # The spun node serves only services and actions; on wall time, it takes no /clock.
+        self.node = Node(name)
         self._lock = threading.Lock()
-        self._object_poses: dict[str, Pose] = {}
+        self._clock = 0.0
+        self._latest_poses: ObjectPoses | None = None
         self._object_stamp = -1.0
         self._recording: list | None = None
-        self._recording_start = 0.0
+        self._recording_window = (0.0, 0.0)   # sim s: first and last stamp recorded
         self.palm_command: Pose | None = None
         self.waiting_for = 'the node graph'
+        # Every stream is read on demand (icub_node_runner.readers): Python takes samples
+        # only when a call or a wait asks. Taken by an executor, /clock and
+        # /sim/object_poses woke this client twice per 20 ms control period, on two cores
+        # shared with the loop it watches; a subscription made per read of /joint_states
+        # or /hand/contacts waited 0.3-0.5 s of sim time for its discovery.
+        self._reader_node = reader_node(name)
+        self._readers = {topic: TopicReader(self._reader_node, msg_type, topic, depth)
+                         for msg_type, topic, depth in (
+                             (Clock, '/clock', 1),
+                             (ObjectPoses, '/sim/object_poses', POSE_HISTORY_DEPTH),
+                             (ContactState, '/hand/contacts', 1),
+                             (JointState, '/joint_states', 1))}
         node = self.node
-        # Sensor QoS, but a queue of a second of samples: on a loaded machine the
-        # client may not be scheduled for longer than the default 5 samples last.
-        streams = QoSProfile(depth=STREAM_QUEUE_DEPTH,
-                             reliability=qos_profile_sensor_data.reliability,
-                             durability=qos_profile_sensor_data.durability)
-        node.create_subscription(ObjectPoses, '/sim/object_poses', self._on_object_poses,
-                                 streams)
-        # /hand/contacts and /joint_states are read once per grasp each, on a node that
-        # no executor spins: DDS keeps each topic's newest sample and Python takes one only
-        # when asked (see _message_since). Taken by the executor, the two 50 Hz streams
-        # cost about half of this client's CPU, on two cores shared with the loop; a
-        # subscription made per read waited 0.3-0.5 s of sim time for its discovery.
-        self._reader_node = Node(f'{name}_readers', start_parameter_services=False)
-        latest = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
-                            durability=qos_profile_sensor_data.durability)
-        self._readers = {topic: self._reader_node.create_subscription(
-                             msg_type, topic, lambda _: None, latest)
-                         for msg_type, topic in ((ContactState, '/hand/contacts'),
-                                                 (JointState, '/joint_states'))}
         self._base_publisher = node.create_publisher(PoseStamped, '/hand/base_pose_command', 10)
         self._set_scene = node.create_client(SetScene, '/sim/set_scene')
         self._snapshot = node.create_client(SaveSnapshot, '/sim/save_snapshot')
         self._open = node.create_client(Trigger, '/grasp_controller/open')
         self._plan = ActionClient(node, PlanGrasp, '/plan_grasp')
         self._execute = ActionClient(node, ExecuteGrasp, '/execute_grasp')
-        # /clock and /sim/object_poses at 50 Hz: the nodes' executor, which does not
-        # rebuild its wait set for every message.
         self._executor = CachedWaitSetExecutor()
         self._executor.add_node(node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -140,37 +148,58 @@ class NodeClient:
 
     # Streams ---------------------------------------------------------------------------
 
-    def _on_object_poses(self, msg: ObjectPoses) -> None:
-        poses = {}
-        for object_id, pose in zip(msg.object_ids, msg.poses):
-            try:
-                poses[object_id] = _pose_from_msg(pose)
-            except ValueError:
-                continue
-        stamp = _seconds(msg.header.stamp)
+    def _take_poses(self) -> None:
+        """Take every /sim/object_poses sample held: the newest, and a recording's."""
         with self._lock:
-            self._object_poses, self._object_stamp = poses, stamp
-            if self._recording is not None and stamp >= self._recording_start:
-                self._recording.append((stamp, poses.get(ObjectPoses.PALM_ID), poses))
+            while (msg := self._readers['/sim/object_poses'].take()) is not None:
+                stamp = _seconds(msg.header.stamp)
+                if self._recording is not None and \
+                        self._recording_window[0] <= stamp <= self._recording_window[1]:
+                    poses = _poses_from_msg(msg)
+                    self._recording.append((stamp, poses.get(ObjectPoses.PALM_ID), poses))
+                self._latest_poses, self._object_stamp = msg, stamp
+
+    def _object_poses(self) -> dict[str, Pose]:
+        """{id: pose} of the newest /sim/object_poses sample taken (palm included)."""
+        with self._lock:
+            msg = self._latest_poses
+        return {} if msg is None else _poses_from_msg(msg)
 
     def now(self) -> float:
-        """Sim time s (0 until the first /clock)."""
-        return self.node.get_clock().now().nanoseconds * 1e-9
+        """Sim time s of the newest /clock (0 until the first)."""
+        with self._lock:
+            msg = self._readers['/clock'].take()
+            if msg is not None:
+                self._clock = _seconds(msg.clock)
+            return self._clock
 
-    def _wait(self, condition, wall_timeout: float, what: str) -> None:
+    def _wait(self, condition, wall_timeout: float, what: str,
+              sim_end: float | None = None) -> None:
+        """Poll condition() until it holds, taking the pose samples before each check.
+
+        A wait that ends at sim time sim_end s polls less often while the end is far:
+        at the fastest pace the graph runs, never past it.
+        """
         deadline = time.monotonic() + wall_timeout
-        while not condition():
+        while True:
+            self._take_poses()
+            if condition():
+                return
             if not self.node.context.ok():
                 raise ExternalShutdownException()
             if time.monotonic() > deadline:
                 raise NodeError(f'timed out after {wall_timeout:.0f} s waiting for {what}')
-            time.sleep(_POLL_S)
+            poll = _POLL_S
+            if sim_end is not None:
+                remaining = sim_end - max(self._clock, self._object_stamp)
+                poll = min(max(poll, remaining / _FASTEST_REAL_TIME_FACTOR), _LONGEST_POLL_S)
+            time.sleep(poll)
 
     def sleep(self, duration: float, wall_timeout: float = 60.0) -> None:
         """Wait duration s of sim time."""
         end = self.now() + duration
         self._wait(lambda: self.now() >= end, wall_timeout,
-                   f'{duration:.2f} s of sim time (is /clock running?)')
+                   f'{duration:.2f} s of sim time (is /clock running?)', sim_end=end)
 
     def scene_poses(self, wall_timeout: float = 10.0) -> tuple[Pose, dict[str, Pose]]:
         """(palm, {id: object}) true world poses from one message newer than this call.
@@ -179,8 +208,7 @@ class NodeClient:
         """
         since = self.now()
         self._wait(lambda: self._object_stamp >= since, wall_timeout, '/sim/object_poses')
-        with self._lock:
-            poses = dict(self._object_poses)
+        poses = self._object_poses()
         palm = poses.pop(ObjectPoses.PALM_ID, None)
         if palm is None:
             raise RuntimeError(f'/sim/object_poses carries no {ObjectPoses.PALM_ID!r} pose')
@@ -192,16 +220,12 @@ class NodeClient:
 
     def _message_since(self, topic: str, since: float, wall_timeout: float):
         """The first message on topic (a reader's) stamped at sim time since s or later."""
-        subscription = self._readers[topic]
         taken = []
 
         def newer() -> bool:
-            with subscription.handle:
-                info = subscription.handle.take_message(subscription.msg_type,
-                                                        subscription.raw)
-            if info is not None and \
-                    _seconds(info[0].header.stamp) >= since - _STAMP_TOLERANCE_S:
-                taken.append(info[0])
+            msg = self._readers[topic].take()
+            if msg is not None and _seconds(msg.header.stamp) >= since - _STAMP_TOLERANCE_S:
+                taken.append(msg)
             return bool(taken)
 
         self._wait(newer, wall_timeout, f'a message on {topic}')
@@ -230,8 +254,8 @@ class NodeClient:
         arrival = []
 
         def arrived() -> bool:
-            with self._lock:
-                palm, stamp = self._object_poses.get(ObjectPoses.PALM_ID), self._object_stamp
+            stamp = self._object_stamp
+            palm = self._object_poses().get(ObjectPoses.PALM_ID)
             if palm is None:
                 return False
             distance, turn = palm.offset_to(target)
@@ -241,26 +265,28 @@ class NodeClient:
 
         self._wait(arrived, wall_timeout,
                    f'the palm to reach {np.round(target.position, 4).tolist()} m')
-        self._wait(lambda: self._object_stamp >= arrival[0] + settle - _STAMP_TOLERANCE_S,
-                   wall_timeout, f'{settle:.2f} s of /sim/object_poses after the palm arrived')
+        end = arrival[0] + settle - _STAMP_TOLERANCE_S
+        self._wait(lambda: self._object_stamp >= end, wall_timeout,
+                   f'{settle:.2f} s of /sim/object_poses after the palm arrived', sim_end=end)
 
     def record_poses(self, duration: float, wall_timeout: float = 60.0) -> tuple[float, list]:
         """(start, samples): every (stamp s, palm pose, object poses) over the next duration s.
 
         start is the sim time the recording began; samples stamped before it, still
         queued when it began, are left out (a lagging client would otherwise record
-        the lift as part of the hold). Recording ends with the first sample
-        stamped at the end, not with the clock reaching it: /clock runs ahead of the
-        poses of the same instant, so the last sample would otherwise be missed
-        whenever DDS delivers it late.
+        the lift as part of the hold), and so are those stamped after its end.
+        Recording ends with the first sample stamped at the end, not with the clock
+        reaching it: /clock runs ahead of the poses of the same instant, so the last
+        sample would otherwise be missed whenever DDS delivers it late.
         """
-        with self._lock:
-            start = self.now()
-            self._recording, self._recording_start = [], start - _STAMP_TOLERANCE_S
+        start = self.now()
         end = start + duration
+        with self._lock:
+            self._recording = []
+            self._recording_window = (start - _STAMP_TOLERANCE_S, end + _STAMP_TOLERANCE_S)
         try:
             self._wait(lambda: self._object_stamp >= end - _STAMP_TOLERANCE_S, wall_timeout,
-                       f'{duration:.2f} s of /sim/object_poses')
+                       f'{duration:.2f} s of /sim/object_poses', sim_end=end)
         finally:
             with self._lock:
                 samples, self._recording = self._recording or [], None
@@ -296,7 +322,7 @@ class NodeClient:
         remaining = max(0.1, deadline - time.monotonic())
         self._wait(lambda: self.now() > 0.0 and self._object_stamp >= 0.0, remaining,
                    '/clock and /sim/object_poses')
-        for topic in self._readers:
+        for topic in ('/hand/contacts', '/joint_states'):
             self.waiting_for = topic
             self._message_since(topic, 0.0, max(0.1, deadline - time.monotonic()))
 
@@ -370,7 +396,7 @@ class NodeClient:
         """Send the stand-in arm a palm (hand_base) pose in the world frame."""
         msg = PoseStamped()
         msg.header.frame_id = 'world'
-        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.header.stamp = Time(nanoseconds=round(self.now() * 1e9)).to_msg()
         (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) = (
             float(v) for v in pose.position)
         (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
