@@ -16,9 +16,9 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 from icub_grasp_demos.node_client import call_on_executor
+from icub_node_runner.executor import CachedWaitSetExecutor
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -169,11 +169,17 @@ class Launcher:
 
 
 class SpinningNode:
-    """An rclpy node spun by its own executor in a background thread."""
+    """An rclpy node spun by its own executor in a background thread.
+
+    The nodes' executor: the tests make and destroy subscriptions from their own thread
+    while it spins (wait_for_message), and rclpy 7.1's SingleThreadedExecutor then may
+    meet a destroyed QoS event handler and end its thread (InvalidHandle, seen in a
+    fresh clone's run on 2026-12-16), after which the node receives nothing.
+    """
 
     def __init__(self, name: str):
         self.node = Node(name)
-        self.executor = SingleThreadedExecutor()
+        self.executor = CachedWaitSetExecutor()
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self.executor.spin, daemon=True)
         self._thread.start()

@@ -163,7 +163,7 @@ class ContactEvaluatorNode(Node):
         return [topic for topic, input_ns in self._input_stamps_ns.items()
                 if input_ns is None or abs(stamp_ns - input_ns) > timeout_ns]
 
-    def _on_joint_states(self, msg: JointState) -> None:
+    def _use_joint_states(self, msg: JointState) -> None:
         try:
             positions = positions_by_name(msg, self._distal_joint_names, '/joint_states')
         except ValueError as error:
@@ -173,7 +173,7 @@ class ContactEvaluatorNode(Node):
         self._distal_joints = positions.reshape(len(self._fingers), 2)
         self._input_stamps_ns['/joint_states'] = stamp_to_ns(msg.header.stamp)
 
-    def _on_motor_states(self, msg: JointState) -> None:
+    def _use_motor_states(self, msg: JointState) -> None:
         try:
             self._distal_motors = positions_by_name(msg, self._distal_motor_names,
                                                     '/hand/motor_states')
@@ -192,9 +192,9 @@ class ContactEvaluatorNode(Node):
             return
         self._last_tactile_time = self.get_clock().now()
         if (joints := self._joint_reader.take_newest()) is not None:
-            self._on_joint_states(joints)
+            self._use_joint_states(joints)
         if (motors := self._motor_reader.take_newest()) is not None:
-            self._on_motor_states(motors)
+            self._use_motor_states(motors)
         stamp_ns = stamp_to_ns(msg.header.stamp)
         late = self._late_inputs(stamp_ns)
         hall_known = self._distal_joints is not None and self._distal_motors is not None
