@@ -21,7 +21,6 @@ from icub_grasp_interfaces.action import ExecuteGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
-from icub_node_runner.readers import reader_node, TopicReader
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -157,10 +156,8 @@ class GraspControllerNode(Node):
             String, '~/status', QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(ContactState, '/hand/contacts', self._on_contacts,
                                  qos_profile_sensor_data)
-        # The motor states are taken at each control step, the newest: read on demand,
-        # they do not wake the executor once more per period.
-        self._reader_node = reader_node(self.get_name())
-        self._motor_reader = TopicReader(self._reader_node, JointState, '/hand/motor_states')
+        self.create_subscription(JointState, '/hand/motor_states', self._on_motor_states,
+                                 qos_profile_sensor_data)
         self._action_server = ActionServer(
             self, ExecuteGrasp, 'execute_grasp', self._execute_callback,
             goal_callback=self._goal_callback, cancel_callback=self._cancel_callback)
@@ -240,7 +237,7 @@ class GraspControllerNode(Node):
         if self._deferred_since is not None and self._contacts_fresh():
             self._control_step()
 
-    def _use_motor_states(self, msg: JointState) -> None:
+    def _on_motor_states(self, msg: JointState) -> None:
         names = tuple(msg.name)
         indices = self._motor_index_cache.get(names)
         if indices is None:
@@ -262,11 +259,6 @@ class GraspControllerNode(Node):
             return
         self._measured = positions
 
-    def destroy_node(self) -> None:
-        """Destroy the readers' node, then this one."""
-        self._reader_node.destroy_node()
-        super().destroy_node()
-
     def _on_tick(self) -> None:
         self._tick_wall = time.monotonic()
         if self._machine.phase in _SYNCED_PHASES and not self._contacts_fresh():
@@ -285,8 +277,6 @@ class GraspControllerNode(Node):
 
     def _control_step(self) -> None:
         self._deferred_since = None
-        if (motors := self._motor_reader.take_newest()) is not None:
-            self._use_motor_states(motors)
         set_points = self._machine.step(self._now(), self._contacts, self._measured)
         if set_points is not None:
             self._command_publisher.publish(Float64MultiArray(data=set_points.tolist()))
