@@ -52,7 +52,7 @@ def test_a_bad_parameter_ends_with_code_2_and_the_reason(ros_domain):
     assert 'Traceback' not in ended.stderr
 
 
-def test_a_topic_reader_holds_the_newest_samples_until_taken_and_never_calls_back(ros_node):
+def test_a_topic_reader_holds_the_newest_samples_until_taken(ros_node):
     from icub_node_runner.readers import reader_node, TopicReader
     from rclpy.qos import qos_profile_sensor_data
     from std_msgs.msg import Int32

@@ -104,6 +104,7 @@ class NodeClient:
         self._lock = threading.Lock()
         self._clock = 0.0
         self._latest_poses: ObjectPoses | None = None
+        self._latest_converted: dict[str, Pose] | None = None   # of _latest_poses, once
         self._object_stamp = -1.0
         self._recording: list | None = None
         self._recording_window = (0.0, 0.0)   # sim s: first and last stamp recorded
@@ -153,17 +154,24 @@ class NodeClient:
         with self._lock:
             while (msg := self._readers['/sim/object_poses'].take()) is not None:
                 stamp = _seconds(msg.header.stamp)
+                converted = None
                 if self._recording is not None and \
                         self._recording_window[0] <= stamp <= self._recording_window[1]:
-                    poses = _poses_from_msg(msg)
-                    self._recording.append((stamp, poses.get(ObjectPoses.PALM_ID), poses))
-                self._latest_poses, self._object_stamp = msg, stamp
+                    converted = _poses_from_msg(msg)
+                    self._recording.append((stamp, converted.get(ObjectPoses.PALM_ID),
+                                            converted))
+                self._latest_poses, self._latest_converted = msg, converted
+                self._object_stamp = stamp
 
     def _object_poses(self) -> dict[str, Pose]:
-        """{id: pose} of the newest /sim/object_poses sample taken (palm included)."""
+        """{id: pose} of the newest /sim/object_poses sample taken (palm included).
+
+        Converted once per sample, when first asked for (or when recorded).
+        """
         with self._lock:
-            msg = self._latest_poses
-        return {} if msg is None else _poses_from_msg(msg)
+            if self._latest_converted is None and self._latest_poses is not None:
+                self._latest_converted = _poses_from_msg(self._latest_poses)
+            return dict(self._latest_converted or {})
 
     def now(self) -> float:
         """Sim time s of the newest /clock (0 until the first)."""

@@ -23,7 +23,6 @@ class TopicReader:
         """node: from reader_node, never spun; depth: samples held untaken (KEEP_LAST)."""
         qos = QoSProfile(depth=depth, reliability=qos_profile_sensor_data.reliability,
                          durability=qos_profile_sensor_data.durability)
-        self.topic = topic
         self._subscription = node.create_subscription(msg_type, topic, lambda _: None, qos)
 
     def take(self):
