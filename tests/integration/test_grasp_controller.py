@@ -236,6 +236,12 @@ def rig(ros_node, launch):
     # the first contact states can be the evaluator's stale ones, before its inputs flow
     assert wait_for_message(ros_node, ContactState, '/hand/contacts', timeout=30.0,
                             predicate=lambda m: not m.stale and m.header.stamp.sec >= 1)
+    # as the scripted rig does: the controller accepts a goal only once it has the motor
+    # states, which its first command shows. Contacts flowing do not show it: in fresh
+    # clones on 2026-12-16 (a slow machine) the first goal was rejected with 'no
+    # /hand/motor_states received yet' while the evaluator's contacts already flowed.
+    assert wait_for_message(ros_node, Float64MultiArray, '/hand/position_commands',
+                            timeout=30.0, qos=10) is not None
     client = ActionClient(ros_node, ExecuteGrasp, '/execute_grasp')
     assert client.wait_for_server(timeout_sec=10.0)
     warm_up(client)
