@@ -229,8 +229,12 @@ def rig(ros_node, launch):
             'initial_base_orientation': nominal_palm_pose(cube)[1]}),
         'evaluator': launch('icub_contact_evaluator', 'contact_evaluator_node',
                             parameters={'use_sim_time': True}),
+        # contacts_timeout as the jobs set it (nodes_experiments.yaml): at real-time factor
+        # 1 on a loaded machine the evaluator can fall a few periods behind the lock-stepped
+        # simulator; with the default 0.18 s a fresh clone on 2026-12-16 stopped in HOLD
+        # during the lift ('no /hand/contacts for 0.200 s')
         'controller': launch('icub_grasp_controller', 'grasp_controller_node',
-                             parameters={'use_sim_time': True}),
+                             parameters={'use_sim_time': True, 'contacts_timeout': 0.5}),
     }
     assert processes['controller'].wait_for_log('grasp_controller ready', timeout=30.0)
     # the first contact states can be the evaluator's stale ones, before its inputs flow
