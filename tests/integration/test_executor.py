@@ -263,11 +263,32 @@ def test_an_event_handler_destroyed_after_its_event_is_ready_is_skipped(cached_s
     assert received == []
 
 
-def test_subscriptions_made_and_destroyed_from_another_thread_while_it_spins(spin):
+def test_an_action_client_destroyed_while_still_listed_is_skipped(cached_spin):
+    # ActionClient.destroy() destroys its handle, then removes the client from its node:
+    # in between, an executor in another thread may rebuild its wait set with the client
+    # still listed (a fresh clone's tests on 2026-12-16: RCLError 'action client pointer
+    # is invalid' while counting its entities, which ended the spinning thread). rclpy
+    # 7.1's own executor adds such a waitable to its wait set all the same.
+    node, executor = cached_spin
+    client = ActionClient(node, ExecuteGrasp, 'executor_test_destroyed_client')
+    executor.spin_once(timeout_sec=0.01)
+    remove_waitable = node.remove_waitable
+    node.remove_waitable = lambda waitable: None     # destroy() stops after its first step
+    client.destroy()
+    ticks = []
+    node.create_timer(0.01, lambda: ticks.append(time.monotonic()))  # entities changed
+    spin_until(executor, lambda: len(ticks) >= 3)
+    remove_waitable(client)                          # and its second step
+    spin_until(executor, lambda: len(ticks) >= 6)
+
+
+def test_subscriptions_made_and_destroyed_from_another_thread_while_it_spins(cached_spin):
     # A client that reads through a subscription made for one message (as the demo
     # client did): subscribe, destroy, again, from its main thread while the executor
-    # waits on the node's entities in its own.
-    node, executor = spin
+    # waits on the node's entities in its own. rclpy 7.1's own executor meets the race
+    # of the event-handler cases above here (each subscription has QoS event handlers):
+    # in a fresh clone's tests on 2026-12-16 its thread ended and no sample arrived.
+    node, executor = cached_spin
     publisher = node.create_publisher(String, 'executor_test_churn', 10)
     node.create_timer(0.005, lambda: publisher.publish(String(data='sample')))
     stop = Future()

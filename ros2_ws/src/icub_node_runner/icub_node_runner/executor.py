@@ -88,7 +88,11 @@ class _WaitSetCache:
                   len(self.handles['timer']) + 1, len(self.handles['client']),
                   len(self.handles['service']), 0]
         for waitable, _ in self.waitables:
-            entities = waitable.get_num_entities()
+            try:
+                with waitable:    # as rclpy's: held while counted; a destroyed one is left out
+                    entities = waitable.get_num_entities()
+            except InvalidHandle:
+                continue          # the wait's _enter skips it as well
             for index, name in enumerate(('num_subscriptions', 'num_guard_conditions',
                                           'num_timers', 'num_clients', 'num_services',
                                           'num_events')):
