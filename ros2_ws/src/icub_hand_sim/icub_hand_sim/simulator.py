@@ -319,27 +319,24 @@ class HandSimulator:
     def _pad_contacts(self) -> tuple | None:
         """The pads' contacts at this step, or None if no pad touches anything.
 
-        Finger indices (n,), normal forces (n,) N, positions (n, 3) m in their
-        fingertip's frame.
+        Finger indices (n,), normal forces (n,) N, positions (n, 3) m relative to their
+        fingertip's origin in world axes, and that fingertip's rotation matrices (n, 9):
+        _spread_over_taxels turns a period's positions into the fingertips' frames at once.
         """
-        count = self.data.ncon
-        if count == 0:
+        if self.data.ncon == 0:
             return None
         contacts = self.data.contact
-        geoms = contacts.geom[:count]
-        rows = contacts.efc_address[:count]
-        pads = np.maximum(self._pad_of_geom[geoms[:, 0]], self._pad_of_geom[geoms[:, 1]])
-        touching = np.flatnonzero((pads >= 0) & (rows >= 0))
+        rows = contacts.efc_address
+        pads = self._pad_of_geom[contacts.geom].max(axis=1)
+        touching = ((pads >= 0) & (rows >= 0)).nonzero()[0]
         if touching.size == 0:
             return None
         fingers = pads[touching]
         bodies = self._pad_bodies[fingers]
         # With elliptic cones the first constraint row of a contact is its normal force.
         normal = self.data.efc_force[rows[touching]]
-        rotations = self.data.xmat[bodies].reshape(-1, 3, 3)
-        local = np.einsum('ni,nij->nj', contacts.pos[touching] - self.data.xpos[bodies],
-                          rotations)
-        return fingers, normal, local
+        offsets = contacts.pos[touching] - self.data.xpos[bodies]
+        return fingers, normal, offsets, self.data.xmat[bodies]
 
     def _spread_over_taxels(self, pad_contacts: list) -> np.ndarray:
         """Normal force (3, 12) N on each taxel, averaged over the steps' pad contacts.
@@ -352,7 +349,9 @@ class HandSimulator:
         touching = [contacts for contacts in pad_contacts if contacts is not None]
         if not touching:
             return forces
-        fingers, normal, local = (np.concatenate(parts) for parts in zip(*touching))
+        fingers, normal, offsets, rotations = (np.concatenate(parts)
+                                               for parts in zip(*touching))
+        local = np.einsum('ni,nij->nj', offsets, rotations.reshape(-1, 3, 3))
         distance2 = np.sum((local[:, None, :] - self.hand.fingertip.taxel_positions) ** 2,
                            axis=-1)
         spread = self.config.model.taxel_spread
