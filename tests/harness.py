@@ -191,6 +191,14 @@ class SpinningNode:
         self.node.destroy_node()
 
 
+def wait_until(condition, timeout: float) -> bool:
+    """Poll condition() every 10 ms until it holds or timeout s pass; its last answer."""
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return bool(condition())
+
+
 def wait_for_message(node: Node, msg_type, topic: str, timeout: float,
                      predicate=None, qos=qos_profile_sensor_data):
     """The first message on topic (satisfying predicate) within timeout s, else None.

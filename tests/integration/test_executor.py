@@ -272,13 +272,13 @@ def test_an_action_client_destroyed_while_still_listed_is_skipped(cached_spin):
     node, executor = cached_spin
     client = ActionClient(node, ExecuteGrasp, 'executor_test_destroyed_client')
     executor.spin_once(timeout_sec=0.01)
-    remove_waitable = node.remove_waitable
     node.remove_waitable = lambda waitable: None     # destroy() stops after its first step
     client.destroy()
     ticks = []
     node.create_timer(0.01, lambda: ticks.append(time.monotonic()))  # entities changed
     spin_until(executor, lambda: len(ticks) >= 3)
-    remove_waitable(client)                          # and its second step
+    del node.remove_waitable                         # the node's own method again
+    node.remove_waitable(client)                     # and destroy()'s second step
     spin_until(executor, lambda: len(ticks) >= 6)
 
 

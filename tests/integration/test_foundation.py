@@ -3,11 +3,10 @@
 import pathlib
 import signal
 import threading
-import time
 
 from geometry_msgs.msg import Point, Pose, Vector3
 from harness import call_service, send_goal_and_wait, SIGTERM_GRACE_S, udp_sockets_of, \
-    wait_for_message
+    wait_for_message, wait_until
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import (ContactState, FingerContact, ObjectPoses, SceneObject,
                                        TactileArray)
@@ -114,9 +113,7 @@ def test_call_on_executor_calls_from_the_spinning_thread_and_forwards_the_outcom
 
     done = call_on_executor(ros_node.executor, answer, 42)
     failed = call_on_executor(ros_node.executor, refuse)
-    deadline = time.monotonic() + 5.0
-    while not (done.done() and failed.done()) and time.monotonic() < deadline:
-        time.sleep(0.01)
+    wait_until(lambda: done.done() and failed.done(), 5.0)
     assert done.result() == 42
     assert threads and threads[0] is not threading.current_thread()
     assert isinstance(failed.exception(), RuntimeError)

@@ -5,7 +5,8 @@ import threading
 import time
 
 from geometry_msgs.msg import PoseStamped, Vector3
-from harness import assert_parameter_cases, call_service, collect_messages, wait_for_message
+from harness import assert_parameter_cases, call_service, collect_messages, wait_for_message, \
+    wait_until
 from icub_grasp_interfaces.msg import ObjectPoses, SceneObject, TactileArray
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
@@ -238,8 +239,5 @@ def test_parameters_are_validated(hand_sim, ros_node):
 
 def test_sigterm_exits_cleanly(hand_sim):
     hand_sim.signal(signal.SIGTERM)
-    deadline = time.monotonic() + 10.0
-    while hand_sim.alive() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not hand_sim.alive(), 'still running 10 s after SIGTERM'
+    assert wait_until(lambda: not hand_sim.alive(), 10.0), 'still running 10 s after SIGTERM'
     assert hand_sim.stop() == 0

@@ -4,6 +4,7 @@ import threading
 import time
 
 from geometry_msgs.msg import Pose
+from harness import wait_until
 from icub_grasp_demos.node_client import NodeClient
 from icub_grasp_demos.poses import Pose as DemoPose
 from icub_grasp_interfaces.msg import ContactState, FingerContact, ObjectPoses
@@ -21,13 +22,6 @@ def _poses(seconds: float, palm_z: float = 0.0) -> ObjectPoses:
     return msg
 
 
-def _wait_until(condition, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while not condition() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    return condition()
-
-
 def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
     # A client that lags behind its pose stream still finds the lift's last samples queued
     # when the hold's recording begins: they must not count as part of the hold.
@@ -35,17 +29,17 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
     poses = ros_node.create_publisher(ObjectPoses, '/sim/object_poses', qos_profile_sensor_data)
     client = NodeClient('test_recording_client')
     try:
-        assert _wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
+        assert wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
 
         def clock_at_5_s() -> bool:
             clock.publish(Clock(clock=stamp(5.0)))
             return client.now() == 5.0
 
-        assert _wait_until(clock_at_5_s, 10.0)
+        assert wait_until(clock_at_5_s, 10.0)
         recorded = []
         recording = threading.Thread(target=lambda: recorded.append(client.record_poses(0.04)))
         recording.start()
-        assert _wait_until(lambda: client._recording is not None, 5.0)
+        assert wait_until(lambda: client._recording is not None, 5.0)
         for seconds in (4.98, 5.0, 5.02, 5.04):
             poses.publish(_poses(seconds))
         recording.join(timeout=10.0)
@@ -82,7 +76,7 @@ def test_joint_and_contact_reads_take_the_first_message_stamped_since_the_call(r
             clock.publish(Clock(clock=stamp(5.0)))
             return client.now() == 5.0
 
-        assert _wait_until(clock_at_5_s, 10.0)
+        assert wait_until(clock_at_5_s, 10.0)
         # The spinning node takes no stream, /clock included: their readers belong to a
         # node of their own that no executor spins.
         assert not list(client.node.subscriptions)
@@ -112,7 +106,7 @@ def test_a_move_waits_for_the_palm_to_arrive_then_settle_by_the_stamps(ros_node)
     client = NodeClient('test_arrival_client')
     done = threading.Event()
     try:
-        assert _wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
+        assert wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
         waiting = threading.Thread(target=lambda: (client.wait_palm_settled(
             DemoPose.of([0.0, 0.0, 0.05]), 0.003, 0.02, 0.1), done.set()))
         waiting.start()
@@ -121,7 +115,7 @@ def test_a_move_waits_for_the_palm_to_arrive_then_settle_by_the_stamps(ros_node)
             time.sleep(0.05)
             assert not done.is_set(), f'ended after the sample of {1.98 + 0.02 * step:.2f} s'
         poses.publish(_poses(2.14, 0.05))
-        assert _wait_until(done.is_set, 10.0), 'still waiting after the sample of 2.14 s'
+        assert wait_until(done.is_set, 10.0), 'still waiting after the sample of 2.14 s'
         waiting.join(timeout=10.0)
     finally:
         client.close()

@@ -7,7 +7,7 @@ import subprocess
 import sys
 import time
 
-from harness import SIGINT_GRACE_S
+from harness import SIGINT_GRACE_S, wait_until
 import pytest
 
 DELIVERY_S = 0.3   # s (wall): ample for a local delivery
@@ -62,9 +62,7 @@ def test_a_topic_reader_holds_the_newest_samples_until_taken(ros_node):
     try:
         assert node.get_name() == 'test_reader_probe_readers'
         reader = TopicReader(node, Int32, '/reader_probe', depth=2)
-        deadline = time.monotonic() + 10.0
-        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
-            time.sleep(0.01)
+        assert wait_until(lambda: publisher.get_subscription_count() > 0, 10.0)
         assert reader.take() is None
         for value in (1, 2, 3):
             publisher.publish(Int32(data=value))
