@@ -5,10 +5,12 @@ import time
 
 from geometry_msgs.msg import Pose
 from harness import wait_until
-from icub_grasp_demos.node_client import NodeClient
+from icub_grasp_demos.node_client import NodeClient, NodeError
 from icub_grasp_demos.poses import Pose as DemoPose
 from icub_grasp_interfaces.msg import ContactState, FingerContact, ObjectPoses
 from icub_hand_sim.conversions import stamp
+import pytest
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -117,5 +119,24 @@ def test_a_move_waits_for_the_palm_to_arrive_then_settle_by_the_stamps(ros_node)
         poses.publish(_poses(2.14, 0.05))
         assert wait_until(done.is_set, 10.0), 'still waiting after the sample of 2.14 s'
         waiting.join(timeout=10.0)
+    finally:
+        client.close()
+
+
+def test_parameters_are_set_through_the_node_s_service_and_a_refusal_names_its_reason(
+        ros_node):
+    ros_node.declare_parameter('lockstep', True)
+    ros_node.declare_parameter('real_time_factor', 1.0)
+    ros_node.add_on_set_parameters_callback(lambda parameters: SetParametersResult(
+        successful=all(p.value >= 0.0 for p in parameters if p.name == 'real_time_factor'),
+        reason='must be >= 0'))
+    client = NodeClient('test_parameter_client')
+    try:
+        client.set_parameters(ros_node.get_name(), {'lockstep': False, 'real_time_factor': 0.0})
+        assert client.parameters(ros_node.get_name(), ['lockstep', 'real_time_factor']) == {
+            'lockstep': False, 'real_time_factor': 0.0}
+        with pytest.raises(NodeError, match=r'refused real_time_factor = -1.0: must be >= 0'):
+            client.set_parameters(ros_node.get_name(), {'real_time_factor': -1.0})
+        assert ros_node.get_parameter('real_time_factor').value == 0.0
     finally:
         client.close()

@@ -27,6 +27,9 @@ from icub_grasp_demos.protocol import (CRITERIA, HoldRecord, judge_grasp, Judgem
                                        max_relative_displacement)
 
 
+HOLD_CLOCK_PERIOD = 0.1    # s of sim time between /clock messages while the controller holds
+
+
 @dataclass(frozen=True)
 class GraspSettings:
     """How the demos move and judge (units in the field names' comments)."""
@@ -145,7 +148,7 @@ class Grasper:
         arm = client.parameters('hand_sim', (
             'base_linear_speed', 'base_angular_speed', 'base_linear_acceleration',
             'base_angular_acceleration', 'position_error_m', 'initial_base_position',
-            'initial_base_orientation'))
+            'initial_base_orientation', 'lockstep', 'clock_period_s'))
         self.arm_speed = float(arm['base_linear_speed'])              # m/s
         self.arm_turn_speed = float(arm['base_angular_speed'])        # rad/s
         self.arm_acceleration = float(arm['base_linear_acceleration'])      # m/s^2
@@ -153,6 +156,13 @@ class Grasper:
         self.arm_error = float(max(arm['position_error_m']))          # m, largest e_p
         self.initial_palm = Pose.of(arm['initial_base_position'],
                                     arm['initial_base_orientation'])
+        # The jobs' hand_sim waits for every command (lockstep) and sends /clock every
+        # clock_period_s: the pace it keeps while the controller acts. Both paces are set
+        # in their order: hand_sim applies one parameter after the other, and in lockstep
+        # it waits for commands that the controller sends only on a /clock.
+        self._acting_pace = {'clock_period_s': arm['clock_period_s'], 'lockstep': True} \
+            if arm['lockstep'] else None
+        self._paced = self._acting_pace is not None
         self._plans: dict[str, Plan] = {}
         self._grasping = False          # the controller holds (or stopped) a grasp: open first
         self._opening = None            # the open signal's pending answer (NodeClient.start_open)
@@ -268,6 +278,7 @@ class Grasper:
                                 palm_grasp, execute_time)
         if on_phase:
             on_phase('grasped')
+        self._pace_simulator(False)
         record = self.lift_and_hold(object_id, rest_height, hold_time, on_phase)
         judgement = judge_grasp(
             record, object_size(preset), required_hold=hold_time * 0.98,
@@ -297,8 +308,26 @@ class Grasper:
     def _start_open(self) -> None:
         """Send the open signal if the controller still holds (or stopped) a grasp."""
         if self._grasping:
+            self._pace_simulator(True)
             self._opening = self.client.start_open()
             self._grasping = False
+
+    def _pace_simulator(self, with_controller: bool) -> None:
+        """Lockstep with the controller on or off, where hand_sim ran in lockstep to begin with.
+
+        Off from the moment the controller holds until its open signal: in HOLD (and
+        STOPPED) the controller keeps the set-points as they settled, so waiting for each
+        of its commands changes no physics. The lift, the hold and the carry then run at
+        the simulator's own pace, with /clock every HOLD_CLOCK_PERIOD s (nothing acts at
+        the control rate meanwhile, and every /clock wakes the controller and evaluator).
+        On again before the open signal: the open, the next touch and grasp act on the
+        contacts of every control period.
+        """
+        if self._acting_pace is None or with_controller == self._paced:
+            return
+        self.client.set_parameters('hand_sim', self._acting_pace if with_controller else {
+            'lockstep': False, 'clock_period_s': HOLD_CLOCK_PERIOD})
+        self._paced = with_controller
 
     def _wait_open(self) -> None:
         if self._opening is not None:
@@ -307,6 +336,7 @@ class Grasper:
 
     def release(self, retreat_height: float | None = None) -> None:
         """Open the hand (the controller's open signal), then move the palm up."""
+        self._pace_simulator(True)
         self.client.open_hand()
         self._grasping = False
         if self.client.palm_command is not None:

@@ -21,11 +21,11 @@ from icub_node_runner.executor import CachedWaitSetExecutor
 from icub_node_runner.readers import reader_node, TopicReader
 import numpy as np
 import rclpy
-from rcl_interfaces.srv import GetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.action import ActionClient
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.task import Future
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
@@ -35,10 +35,10 @@ from std_srvs.srv import Trigger
 from icub_grasp_demos.poses import Pose
 
 _POLL_S = 0.005                 # wall s between checks of a wait
-_LONGEST_POLL_S = 0.1           # wall s between checks of a wait for a far sim time
-_FASTEST_REAL_TIME_FACTOR = 25.0  # sim s per wall s the graph can run at (its loop: 4-15)
+_LONGEST_POLL_S = 0.1           # wall s: longest time between two checks of a wait
+_FASTEST_REAL_TIME_FACTOR = 50.0  # sim s per wall s the simulator can run at (alone: 28-39)
 _STAMP_TOLERANCE_S = 1e-6       # sim s: stamps are whole nanoseconds of float times
-POSE_HISTORY_DEPTH = 250        # samples (5 s at 50 Hz) of /sim/object_poses held untaken
+POSE_HISTORY_DEPTH = 500        # samples (10 s at 50 Hz) of /sim/object_poses held untaken
 SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
 NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
 
@@ -129,6 +129,7 @@ class NodeClient:
         self._open = node.create_client(Trigger, '/grasp_controller/open')
         self._plan = ActionClient(node, PlanGrasp, '/plan_grasp')
         self._execute = ActionClient(node, ExecuteGrasp, '/execute_grasp')
+        self._parameter_setters = {}    # node name -> its set_parameters client, made once
         self._executor = CachedWaitSetExecutor()
         self._executor.add_node(node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -346,8 +347,19 @@ class NodeClient:
             raise NodeError(f'service {name} is not available')
         return client.call_async(request)
 
+    def _wait_done(self, future: Future, wall_timeout: float, what: str) -> None:
+        """Block until future completes (woken by it, not polling), bounded in wall time."""
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())
+        deadline = time.monotonic() + wall_timeout
+        while not done.wait(min(_LONGEST_POLL_S, max(0.0, deadline - time.monotonic()))):
+            if not self.node.context.ok():
+                raise ExternalShutdownException()
+            if time.monotonic() > deadline:
+                raise NodeError(f'timed out after {wall_timeout:.0f} s waiting for {what}')
+
     def _answer(self, future: Future, wall_timeout: float, name: str):
-        self._wait(future.done, wall_timeout, f'the answer of {name}')
+        self._wait_done(future, wall_timeout, f'the answer of {name}')
         response = future.result()
         if hasattr(response, 'success') and not response.success:
             raise NodeError(f'{name} failed: {response.message}')
@@ -391,6 +403,19 @@ class NodeClient:
         return {name: parameter_value_to_python(value)
                 for name, value in zip(names, response.values)}
 
+    def set_parameters(self, node_name: str, values: dict, wall_timeout: float = 10.0) -> None:
+        """Set parameters of another node by name; NodeError if it refuses one."""
+        client = self._parameter_setters.get(node_name)
+        if client is None:
+            client = self._parameter_setters[node_name] = self.node.create_client(
+                SetParameters, f'/{node_name}/set_parameters')
+        request = SetParameters.Request(parameters=[
+            Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
+        response = self._call(client, request, wall_timeout, f'/{node_name}/set_parameters')
+        for name, result in zip(values, response.results):
+            if not result.successful:
+                raise NodeError(f'{node_name} refused {name} = {values[name]!r}: {result.reason}')
+
     def save_snapshot(self, path: str, width: int = 640, height: int = 480,
                       camera: str = '', wall_timeout: float = 30.0) -> None:
         """Render the scene to a PNG."""
@@ -423,13 +448,13 @@ class NodeClient:
         if not client.wait_for_server(timeout_sec=min(wall_timeout, 10.0)):
             raise NodeError(f'action server {name} is not available')
         sent = call_on_executor(self._executor, client.send_goal_async, goal)
-        self._wait(sent.done, 10.0, f'{name} to accept the goal')
+        self._wait_done(sent, 10.0, f'{name} to accept the goal')
         handle = sent.result()
         if not handle.accepted:
             raise NodeError(f'{name} rejected the goal (see its log)')
         result = call_on_executor(self._executor, handle.get_result_async)
         try:
-            self._wait(result.done, wall_timeout, f'the result of {name}')
+            self._wait_done(result, wall_timeout, f'the result of {name}')
         except NodeError:
             call_on_executor(self._executor, handle.cancel_goal_async)
             raise

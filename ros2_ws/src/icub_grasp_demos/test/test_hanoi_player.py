@@ -18,7 +18,9 @@ FINGERS = ('thumb', 'index', 'middle')
 class FakeGraph:
     """Blocks that stay where they are put, ride in a closed hand and fall when it opens."""
 
-    def __init__(self, grasp_reach=0.02, drop_on_carry=False):
+    def __init__(self, grasp_reach=0.02, drop_on_carry=False, lockstep=True):
+        self.lockstep = lockstep
+        self.clock_period = 0.02
         self.grasped_at = None
         self.palm_command = None
         self.poses: dict[str, Pose] = {}
@@ -29,7 +31,7 @@ class FakeGraph:
         self.grasp_reach = grasp_reach
         self.drop_on_carry = drop_on_carry
         self.snapshots = []
-        self.calls = []             # the open signals, scene changes and palm commands
+        self.calls = []             # open signals, scene changes, palm commands, lockstep
 
     # The parts of NodeClient the demos use.
     def wait_ready(self, timeout):
@@ -42,8 +44,17 @@ class FakeGraph:
         values = {'base_linear_speed': 0.2, 'base_linear_acceleration': 1.0,
                   'base_angular_acceleration': 5.0, 'position_error_m': [0.0, 0.0, 0.0],
                   'initial_base_position': [0.0, 0.0, 0.15], 'base_angular_speed': 1.0,
-                  'initial_base_orientation': [1.0, 0.0, 0.0, 0.0]}
+                  'initial_base_orientation': [1.0, 0.0, 0.0, 0.0], 'lockstep': self.lockstep,
+                  'clock_period_s': self.clock_period}
         return {name: values[name] for name in names}
+
+    def set_parameters(self, node, values):
+        assert node == 'hand_sim' and set(values) == {'lockstep', 'clock_period_s'}
+        for name, value in values.items():      # one after the other, as a node does
+            setattr(self, 'clock_period' if name == 'clock_period_s' else name, value)
+            # In lockstep, a /clock slower than the control period stalls the loop.
+            assert not self.lockstep or self.clock_period == 0.02, 'lockstep on a slow clock'
+        self.calls.append(f'lockstep {self.lockstep}, clock {self.clock_period:g} s')
 
     def set_scene(self, objects):
         self.calls.append('set_scene')
@@ -94,6 +105,7 @@ class FakeGraph:
             return ExecuteGrasp.Result(success=False, message='nothing to grasp')
         self.held = (name, object_in_palm(self.palm_command, self.poses[name]))
         self.grasped_at = self.palm_command.position[:2]
+        self.calls.append('holds')
         return ExecuteGrasp.Result(success=True, message='HOLD reached')
 
     def _release(self):
@@ -170,7 +182,8 @@ def test_the_hand_opens_while_the_next_scene_is_set_and_before_the_descent():
     grasper.approach(palm_grasp)
     hover, descent = (f'palm z {z:.3f}' for z in (
         palm_grasp.position[2] + grasper.settings.approach_height, palm_grasp.position[2]))
-    assert graph.calls == ['start_open', 'set_scene', hover, 'wait_open opening', descent]
+    assert graph.calls == ['lockstep True, clock 0.02 s', 'start_open', 'set_scene', hover,
+                           'wait_open opening', descent]
     graph.calls.clear()
     grasper.finish()                # nothing held since the last open: nothing to send
     assert graph.calls == []
@@ -189,3 +202,24 @@ def test_a_missed_grasp_stops_the_game(tmp_path):
     assert play(graph, parse_args(['--results', str(tmp_path), '--games', '2'])) == 2
     moves = json.loads((tmp_path / 'hanoi.json').read_text())['moves']
     assert len(moves) == 1 and moves[0]['grasp'].startswith('failed')
+
+
+def _lockstep_and_grasp_calls(graph):
+    return [call for call in graph.calls
+            if call in ('holds', 'start_open') or call.startswith('lockstep')]
+
+
+def test_the_simulator_leaves_lockstep_only_while_the_controller_holds(tmp_path):
+    graph = FakeGraph()
+    assert play(graph, parse_args(['--results', str(tmp_path), '--blocks', '2'])) == 0
+    # Off once the controller holds, back on before every open signal: every move's
+    # approach, touch and grasp runs in lockstep, with /clock at the jobs' period.
+    assert _lockstep_and_grasp_calls(graph) == 3 * [
+        'holds', 'lockstep False, clock 0.1 s', 'lockstep True, clock 0.02 s', 'start_open']
+    assert graph.lockstep and graph.clock_period == 0.02
+
+
+def test_a_simulator_not_in_lockstep_is_left_so(tmp_path):
+    graph = FakeGraph(lockstep=False)
+    assert play(graph, parse_args(['--results', str(tmp_path), '--blocks', '2'])) == 0
+    assert _lockstep_and_grasp_calls(graph) == 3 * ['holds', 'start_open']
