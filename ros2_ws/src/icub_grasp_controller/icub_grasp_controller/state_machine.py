@@ -520,8 +520,11 @@ class GraspStateMachine:
 
     def _step_baseline(self, t: float, dt: float) -> None:
         readings = self._contacts.fingers if self._contacts else {}
-        self.set_points, events = self._baseline.step(t, dt, self.set_points, readings,
-                                                      self._measured)
+        set_points, events = self._baseline.step(t, dt, self.set_points, readings,
+                                                 self._measured)
+        # A finger stopped on contact takes its measured positions, which MuJoCo's soft
+        # joint limits let pass the motor ranges by a little.
+        self.set_points = np.clip(set_points, self._lower, self._upper)
         for event in events:
             self._note(t, event)
         if not self._baseline.done:
