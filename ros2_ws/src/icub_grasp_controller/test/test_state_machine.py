@@ -429,13 +429,15 @@ def test_baseline_stops_a_finger_within_the_motor_ranges():
     upper = np.array([m.upper for m in HAND.motors])
     measured = START.copy()
     measured[OPPOSE] = upper[OPPOSE] + 1e-3
-    measured[HAND.motor_index('r_hand_finger')] = lower[0] - 1e-3
+    spread = HAND.motor_index('r_hand_finger')
+    measured[spread] = lower[spread] - 1e-3
     touching = {name: FingerReading(in_contact=True, tactile_force=200.0, hall_deviation=1.0,
                                     source=3) for name in HAND.finger_names}
     machine.step(DT, ContactReading(received=DT, stale=False, fingers=touching), measured)
     assert machine.phase is Phase.HOLD
     assert np.all(machine.set_points >= lower) and np.all(machine.set_points <= upper)
     assert machine.set_points[OPPOSE] == upper[OPPOSE]
+
 
 def test_baseline_fails_when_a_finger_never_touches():
     machine, transitions = make_machine()

@@ -183,12 +183,18 @@ class NodeClient:
             return self._clock
 
     def _wait(self, condition, wall_timeout: float, what: str,
-              sim_end: float | None = None) -> None:
+              sim_end: float | None = None, woken_by: Future | None = None) -> None:
         """Poll condition() until it holds, taking the pose samples before each check.
 
         A wait that ends at sim time sim_end s polls less often while the end is far:
-        at the fastest pace the graph runs, never past it.
+        at the fastest pace the graph runs, never past it. A wait for a future
+        (woken_by) is woken by its completion and checks only every _LONGEST_POLL_S
+        meanwhile.
         """
+        woken = None
+        if woken_by is not None:
+            woken = threading.Event()
+            woken_by.add_done_callback(lambda _: woken.set())
         deadline = time.monotonic() + wall_timeout
         while True:
             self._take_poses()
@@ -198,6 +204,9 @@ class NodeClient:
                 raise ExternalShutdownException()
             if time.monotonic() > deadline:
                 raise NodeError(f'timed out after {wall_timeout:.0f} s waiting for {what}')
+            if woken is not None:
+                woken.wait(min(_LONGEST_POLL_S, max(0.0, deadline - time.monotonic())))
+                continue
             poll = _POLL_S
             if sim_end is not None:
                 remaining = sim_end - max(self._clock, self._object_stamp)
@@ -347,19 +356,8 @@ class NodeClient:
             raise NodeError(f'service {name} is not available')
         return client.call_async(request)
 
-    def _wait_done(self, future: Future, wall_timeout: float, what: str) -> None:
-        """Block until future completes (woken by it, not polling), bounded in wall time."""
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        deadline = time.monotonic() + wall_timeout
-        while not done.wait(min(_LONGEST_POLL_S, max(0.0, deadline - time.monotonic()))):
-            if not self.node.context.ok():
-                raise ExternalShutdownException()
-            if time.monotonic() > deadline:
-                raise NodeError(f'timed out after {wall_timeout:.0f} s waiting for {what}')
-
     def _answer(self, future: Future, wall_timeout: float, name: str):
-        self._wait_done(future, wall_timeout, f'the answer of {name}')
+        self._wait(future.done, wall_timeout, f'the answer of {name}', woken_by=future)
         response = future.result()
         if hasattr(response, 'success') and not response.success:
             raise NodeError(f'{name} failed: {response.message}')
@@ -448,13 +446,13 @@ class NodeClient:
         if not client.wait_for_server(timeout_sec=min(wall_timeout, 10.0)):
             raise NodeError(f'action server {name} is not available')
         sent = call_on_executor(self._executor, client.send_goal_async, goal)
-        self._wait_done(sent, 10.0, f'{name} to accept the goal')
+        self._wait(sent.done, 10.0, f'{name} to accept the goal', woken_by=sent)
         handle = sent.result()
         if not handle.accepted:
             raise NodeError(f'{name} rejected the goal (see its log)')
         result = call_on_executor(self._executor, handle.get_result_async)
         try:
-            self._wait_done(result, wall_timeout, f'the result of {name}')
+            self._wait(result.done, wall_timeout, f'the result of {name}', woken_by=result)
         except NodeError:
             call_on_executor(self._executor, handle.cancel_goal_async)
             raise
