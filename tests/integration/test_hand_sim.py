@@ -1,12 +1,14 @@
 """hand_sim_node as a process: its streams, commands, services and bad input."""
 
+import os
 import signal
+import subprocess
 import threading
 import time
 
 from geometry_msgs.msg import PoseStamped, Vector3
-from harness import assert_parameter_cases, call_service, collect_messages, wait_for_message, \
-    wait_until
+from harness import assert_parameter_cases, call_service, collect_messages, executable_path, \
+    wait_for_message, wait_until, write_parameters
 from icub_grasp_interfaces.msg import ObjectPoses, SceneObject, TactileArray
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
@@ -235,6 +237,34 @@ PARAMETER_CASES = [
 def test_parameters_are_validated(hand_sim, ros_node):
     assert_parameter_cases(ros_node, 'hand_sim', PARAMETER_CASES)
     assert hand_sim.alive()
+
+
+SLOW_CLOCK_IN_LOCKSTEP = ('lockstep needs a /clock at least every control period (0.02 s), '
+                          'but clock_period_s would be 0.1 s')
+
+
+def test_lockstep_is_refused_with_a_clock_slower_than_the_control_period(hand_sim, ros_node):
+    # The controller commands on /clock: lockstep on a 0.1 s clock would stall in most
+    # periods. Either order of the two settings that would lead there is refused.
+    assert_parameter_cases(ros_node, 'hand_sim', [
+        ('clock_period_s', 0.1, True, ''),
+        ('lockstep', True, False, SLOW_CLOCK_IN_LOCKSTEP),
+        ('clock_period_s', 0.02, True, ''),
+        ('lockstep', True, True, ''),
+        ('clock_period_s', 0.1, False, SLOW_CLOCK_IN_LOCKSTEP),
+    ])
+    assert hand_sim.alive()
+
+
+def test_a_start_in_lockstep_with_a_slow_clock_ends_with_the_reason(ros_domain, tmp_path):
+    parameters = write_parameters(tmp_path / 'params.yaml',
+                                  {'lockstep': True, 'clock_period_s': 0.1})
+    ended = subprocess.run([str(executable_path('icub_hand_sim', 'hand_sim_node')),
+                            '--ros-args', '--params-file', str(parameters)],
+                           timeout=60.0, capture_output=True, text=True, env=dict(os.environ))
+    assert ended.returncode == 2, ended.stderr
+    assert SLOW_CLOCK_IN_LOCKSTEP in ended.stderr
+    assert 'Traceback' not in ended.stderr
 
 
 def test_sigterm_exits_cleanly(hand_sim):

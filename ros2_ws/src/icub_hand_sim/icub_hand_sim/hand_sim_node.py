@@ -89,6 +89,20 @@ def _check_parameter(name: str, value) -> str | None:
     return None
 
 
+def _check_lockstep_clock(lockstep: bool, clock_period_s: float, control_period: float
+                          ) -> str | None:
+    """The reason lockstep with this /clock period would stall, or None.
+
+    In lockstep a period advances only after a command for it, and the controller
+    commands on /clock: a /clock less often than every control period leaves the
+    simulator waiting out lockstep_timeout_s in most periods.
+    """
+    if lockstep and clock_period_s > control_period + 1e-12:
+        return (f'lockstep needs a /clock at least every control period ({control_period:g} '
+                f's), but clock_period_s would be {clock_period_s:g} s')
+    return None
+
+
 class HandSimNode(Node):
     """Publishes the simulated hand's sensors and /clock; takes motor and base commands."""
 
@@ -111,11 +125,6 @@ class HandSimNode(Node):
             reason = _check_parameter(name, value)
             if reason:
                 raise ValueError(reason)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        # MuJoCo's default handler would append its warnings to ./MUJOCO_LOG.TXT.
-        set_warning_handler(lambda message: self.get_logger().warning(
-            f'MuJoCo: {message}', throttle_duration_sec=LOG_THROTTLE_S))
-        self.hand = load_hand()
         config = SimConfig(
             model=ModelOptions(timestep=values['timestep_s']),
             seed=values['seed'], tactile_noise_std=values['tactile_noise_std'],
@@ -124,6 +133,18 @@ class HandSimNode(Node):
             position_error=tuple(values['position_error_m']),
             initial_base_position=tuple(values['initial_base_position']),
             initial_base_quat_xyzw=tuple(values['initial_base_orientation']))
+        reason = _check_lockstep_clock(values['lockstep'], values['clock_period_s'],
+                                       config.control_period)
+        if reason:
+            raise ValueError(reason)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        # MuJoCo's default handler would append its warnings to ./MUJOCO_LOG.TXT. The
+        # handler holds the logger, not the node: MuJoCo keeps it to the interpreter's
+        # end, and a node destroyed that late (after a failed start) crashed the exit.
+        logger = self.get_logger()
+        set_warning_handler(lambda message: logger.warning(
+            f'MuJoCo: {message}', throttle_duration_sec=LOG_THROTTLE_S))
+        self.hand = load_hand()
         self.sim = HandSimulator(self.hand, config, STANDARD_SCENES[values['initial_scene']])
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -168,9 +189,13 @@ class HandSimNode(Node):
             reason = _check_parameter(parameter.name, parameter.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
-        for parameter in parameters:
-            if parameter.name in self._live:
-                self._live[parameter.name] = parameter.value
+        live = dict(self._live)
+        live.update((p.name, p.value) for p in parameters if p.name in live)
+        reason = _check_lockstep_clock(live['lockstep'], live['clock_period_s'],
+                                       self.sim.config.control_period)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        self._live = live
         with self._lock:
             self.sim.config = dataclasses.replace(
                 self.sim.config, position_error=tuple(self._live['position_error_m']),
