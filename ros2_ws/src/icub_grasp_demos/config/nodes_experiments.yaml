@@ -45,3 +45,7 @@ planner:
     margin_scale: 3.5
     margin_weight: 3.0
     stall_generations: 8
+    # A wall-clock budget a slow machine cannot spend (the nodes' default is 10 s;
+    # 2026-12-16's machine took 10.4 s for the cube and got the GA's best so far):
+    # the jobs plan alike on every machine, in 1.6-2.4 s on a normal day.
+    time_budget: 60.0
