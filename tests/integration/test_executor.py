@@ -5,6 +5,8 @@ import threading
 import time
 
 from icub_grasp_interfaces.action import ExecuteGrasp
+from harness import wait_until
+from icub_node_runner import executor as executor_module
 from icub_node_runner.executor import CachedWaitSetExecutor
 import pytest
 from rclpy.action import ActionClient, ActionServer
@@ -194,6 +196,40 @@ def test_a_qos_event_reaches_its_callback(spin):
                           QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
     spin_until(executor, lambda: incompatible)
     assert incompatible[0].total_count >= 1
+
+
+def test_a_qos_event_left_out_of_a_wait_is_still_reported(cached_spin, monkeypatch):
+    # QoS event handlers join a wait at most every QOS_EVENT_PERIOD_S (3 s here). A
+    # message wakes spin right after a wait with them; the event comes during the next
+    # wait, without them. It wakes that wait all the same (Fast DDS), and the next wait
+    # takes it, long before the handlers are due.
+    monkeypatch.setattr(executor_module, 'QOS_EVENT_PERIOD_S', 3.0)
+    node, executor = cached_spin
+    received, incompatible = [], []
+    node.create_subscription(String, 'executor_test_wake', received.append, 10)
+    node.create_subscription(
+        String, 'executor_test_qos_late', lambda m: None,
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
+        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible.append))
+    other = Node(f'executor_test_{next(_NODE_NUMBERS)}')     # spun by no executor
+    wake = other.create_publisher(String, 'executor_test_wake', 10)
+    spinning = threading.Thread(target=executor.spin, daemon=True)
+    try:
+        assert wait_until(lambda: wake.get_subscription_count(), WAIT_S)
+        spinning.start()
+        time.sleep(0.3)                 # waiting, QoS event handlers included
+        wake.publish(String(data='wake'))
+        assert wait_until(lambda: received, WAIT_S)
+        started = time.monotonic()      # now waiting without them for up to 3 s
+        other.create_publisher(String, 'executor_test_qos_late',
+                               QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        assert wait_until(lambda: incompatible, WAIT_S)
+        assert incompatible[0].total_count >= 1
+        assert time.monotonic() - started < 1.0
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        spinning.join(timeout=5.0)
+        other.destroy_node()
 
 
 def test_an_event_handler_destroyed_while_still_listed_is_skipped(cached_spin):

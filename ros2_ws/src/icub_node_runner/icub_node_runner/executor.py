@@ -17,11 +17,22 @@ clients, QoS event handlers), guard conditions, coroutine callbacks and tasks.
 Callback groups keep their meaning; a group's ``can_execute`` is asked once per
 wait, which assumes its answer does not depend on the entity (true of rclpy's
 MutuallyExclusive and Reentrant groups).
+
+QoS event handlers (rclpy makes some for every publisher and subscription, to report
+incompatible QoS and types) join the wait at most every QOS_EVENT_PERIOD_S: adding
+and checking a dozen of them in every wait cost the lock-stepped loop about 6 % of
+its CPU per sim second (`bench/sim_bench.py --loop`). An event stays pending until
+taken. With Fast DDS a pending event wakes a wait without
+its handler, which then returns with nothing to do, and the next wait includes the
+handlers; in any case a wait without them ends when they are due, so an event is
+reported at most QOS_EVENT_PERIOD_S late, in an idle node too.
 """
 
 import inspect
+import time
 from typing import Callable, Optional
 
+from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (ConditionReachedException, ExternalShutdownException,
                              ShutdownException, SingleThreadedExecutor, TimeoutException,
@@ -31,6 +42,8 @@ from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rclpy.timer import Timer
 from rclpy.utilities import timeout_sec_to_nsec
+
+QOS_EVENT_PERIOD_S = 0.5     # s (wall): the longest a QoS event waits before it is seen
 
 
 def _entity_key(nodes) -> tuple:
@@ -71,6 +84,7 @@ class _WaitSetCache:
         self.handles = {kind: [] for kind in self.KINDS}     # kind -> [(entity, handle)]
         self.by_pointer = {kind: {} for kind in self.KINDS}  # kind -> {pointer: (entity, node)}
         self.guards, self.waitables = [], []                 # [(entity, node)]
+        self.qos_event_handlers = []                         # [(entity, node)]
         for node, timers, subscriptions, clients, services, guards, waitables in key:
             for kind, entities in (('subscription', subscriptions), ('client', clients),
                                    ('service', services), ('timer', timers)):
@@ -82,12 +96,14 @@ class _WaitSetCache:
                     self.handles[kind].append((entity, entity.handle))
                     self.by_pointer[kind][pointer] = (entity, node)
             self.guards += [(entity, node) for entity in guards]
-            self.waitables += [(entity, node) for entity in waitables]
+            for entity in waitables:
+                (self.qos_event_handlers if isinstance(entity, EventHandler)
+                 else self.waitables).append((entity, node))
         # One timer more than the nodes have: the time-out timer of a timed wait.
         counts = [len(self.handles['subscription']), len(self.guards) + len(executor_guards),
                   len(self.handles['timer']) + 1, len(self.handles['client']),
                   len(self.handles['service']), 0]
-        for waitable, _ in self.waitables:
+        for waitable, _ in self.waitables + self.qos_event_handlers:
             try:
                 with waitable:    # as rclpy's: held while counted; a destroyed one is left out
                     entities = waitable.get_num_entities()
@@ -125,6 +141,7 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
         super().__init__(context=context)
         self._cache: Optional[_WaitSetCache] = None
         self._wakes_on: Optional[Future] = None
+        self._qos_events_due = 0.0       # time.monotonic() when QoS events join a wait
 
     def spin_once_until_future_complete(self, future: Future, timeout_sec=None) -> None:
         """As rclpy's, but registers its wake-up on future once, not once per call."""
@@ -214,6 +231,15 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
             free_groups = {}
             wait_set = cache.wait_set
             entered = []
+            wait_nsec, listed = timeout_nsec, cache.waitables
+            if cache.qos_event_handlers:
+                now = time.monotonic()
+                if now >= self._qos_events_due:
+                    listed = cache.waitables + cache.qos_event_handlers
+                    self._qos_events_due = now + QOS_EVENT_PERIOD_S
+                else:
+                    until_due = int((self._qos_events_due - now) * 1e9) + 1
+                    wait_nsec = until_due if timeout_nsec < 0 else min(timeout_nsec, until_due)
             try:
                 wait_set.clear_entities()
                 for kind, add in (('subscription', wait_set.add_subscription),
@@ -236,7 +262,7 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                     if _enter(gc.handle, entered):
                         wait_set.add_guard_condition(gc.handle)
                 waitables = []
-                for waitable, node in cache.waitables:
+                for waitable, node in listed:
                     if _executable(waitable, free_groups) and _enter(waitable, entered):
                         try:
                             waitable.add_to_wait_set(wait_set)
@@ -246,7 +272,7 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                 self._context.handle.__enter__()
                 entered.append(self._context.handle)
 
-                wait_set.wait(timeout_nsec)
+                wait_set.wait(wait_nsec)
                 if self._is_shutdown:
                     raise ShutdownException()
                 if not self._context.ok():
@@ -300,6 +326,11 @@ class CachedWaitSetExecutor(SingleThreadedExecutor):
                             yielded_work = True
                             yield self._make_handler(entity, node, take), entity, node
 
+            if not yielded_work and listed is cache.waitables:
+                # Woken with nothing to do: a pending QoS event of a handler left out
+                # keeps its reader's DDS condition triggered (the wait would return at
+                # once again and again). The next wait includes the handlers.
+                self._qos_events_due = 0.0
             if timeout_nsec == 0 or (timeout_timer is not None and
                                      timeout_timer.handle.pointer in ready['timer']):
                 raise TimeoutException()
