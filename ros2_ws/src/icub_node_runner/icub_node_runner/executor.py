@@ -22,10 +22,10 @@ QoS event handlers (rclpy makes some for every publisher and subscription, to re
 incompatible QoS and types) join the wait at most every QOS_EVENT_PERIOD_S: adding
 and checking a dozen of them in every wait cost the lock-stepped loop about 6 % of
 its CPU per sim second (`bench/sim_bench.py --loop`). An event stays pending until
-taken. With Fast DDS a pending event wakes a wait without
-its handler, which then returns with nothing to do, and the next wait includes the
-handlers; in any case a wait without them ends when they are due, so an event is
-reported at most QOS_EVENT_PERIOD_S late, in an idle node too.
+taken. With Fast DDS a pending event wakes a wait without its handler, which then
+returns with nothing to do, and the next wait includes the handlers; in any case a
+wait without them ends when they are due, so an event is reported at most
+QOS_EVENT_PERIOD_S late, in an idle node too.
 """
 
 import inspect
