@@ -67,6 +67,9 @@ def main():
                         help='clock_period_s parameter (s); 0 = /clock every physics step')
     parser.add_argument('--loop', action='store_true',
                         help='the lock-stepped loop of the experiments (three nodes)')
+    parser.add_argument('--hold', action='store_true',
+                        help="with --loop: the loop as the demos' holds run it, lockstep "
+                        'off and /clock every 0.1 s')
     arguments = parser.parse_args()
     timestep = 0.002
     parameters = {'use_sim_time': True, 'real_time_factor': 0.0, 'lockstep': False,
@@ -76,7 +79,11 @@ def main():
         parameters = {'use_sim_time': True, 'initial_scene': arguments.scene}
     with own_domain(), tempfile.TemporaryDirectory() as folder:
         params_file = pathlib.Path(folder) / 'params.yaml'
-        params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
+        overrides = {'/**': {'ros__parameters': parameters}}
+        if arguments.hold:
+            overrides['hand_sim'] = {'ros__parameters': {'lockstep': False,
+                                                         'clock_period_s': 0.1}}
+        params_file.write_text(yaml.safe_dump(overrides))
         nodes = {}
         if arguments.loop:
             jobs = pathlib.Path(get_package_share_directory('icub_grasp_demos')) / 'config' \

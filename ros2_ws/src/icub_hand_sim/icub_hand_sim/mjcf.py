@@ -28,6 +28,12 @@ BASE_BODY = 'hand_base'
 # Collision bits: hand geoms collide with objects and the table, never with each other.
 _HAND_CONTYPE, _HAND_CONAFFINITY = 2, 1
 _WORLD_CONTYPE, _WORLD_CONAFFINITY = 1, 3
+# Contacts a pad's sensor reports per physics step: a capsule touches an object or the
+# table at one or two points each. A slot holds found (1), force (3) and pos (3).
+PAD_CONTACT_SLOTS = 8
+PAD_SLOTS_WIDTH = 7 * PAD_CONTACT_SLOTS
+# Each pad's sensors, in sensordata order: its contacts, its origin and axes (world).
+PAD_SENSOR_QUANTITIES = ('contacts', 'pos', 'xaxis', 'yaxis', 'zaxis')
 
 
 @dataclass(frozen=True)
@@ -167,8 +173,25 @@ def hand_xml(hand: HandDescription, options: ModelOptions = ModelOptions(),
         lines.append('    ' + _actuator_xml(hand, motor.name, o))
     # Taxels are read from the pad's contact forces (simulator.py), not touch sensors:
     # a capsule touches at one or two points, which a touch site's volume often misses.
-    lines += ['  </actuator>', '</mujoco>', '']
+    # MuJoCo's contact sensors collect those forces and points in every physics step,
+    # and frame sensors the pad's pose, so that a step's sample is one array.
+    lines += ['  </actuator>', '  <sensor>']
+    for name in hand.finger_names:
+        pad = f'{name}_link3'
+        lines.append(f'    <contact name="{pad_sensor(name, "contacts")}" geom1="{pad}" '
+                     f'num="{PAD_CONTACT_SLOTS}" data="found force pos"/>')
+        lines.append(f'    <framepos name="{pad_sensor(name, "pos")}" objtype="xbody" '
+                     f'objname="{pad}"/>')
+        for axis in 'xyz':
+            lines.append(f'    <frame{axis}axis name="{pad_sensor(name, axis + "axis")}" '
+                         f'objtype="xbody" objname="{pad}"/>')
+    lines += ['  </sensor>', '</mujoco>', '']
     return '\n'.join(lines)
+
+
+def pad_sensor(finger: str, quantity: str) -> str:
+    """Name of a pad's sensor: quantity 'contacts', 'pos', 'xaxis', 'yaxis' or 'zaxis'."""
+    return f'{finger}_pad_{quantity}'
 
 
 def _actuator_xml(hand: HandDescription, motor_name: str, o: ModelOptions) -> str:

@@ -33,7 +33,8 @@ import mujoco  # noqa: E402
 
 from icub_hand_sim.arm_motion import next_speed  # noqa: E402
 from icub_hand_sim.mjcf import (  # noqa: E402
-    BASE_BODY, compile_scene, ModelOptions, OVERVIEW_CAMERA, TARGET_BODY)
+    BASE_BODY, compile_scene, ModelOptions, OVERVIEW_CAMERA, PAD_CONTACT_SLOTS, PAD_SLOTS_WIDTH,
+    TARGET_BODY)
 from icub_hand_sim.scene import SceneObjectSpec  # noqa: E402
 from icub_hand_sim.tactile import TactileModel  # noqa: E402
 
@@ -163,11 +164,6 @@ class HandSimulator:
         self._mocap = model.body(TARGET_BODY).mocapid[0]
         self._base_body = model.body(BASE_BODY).id
         self._steps_per_period = int(round(self.config.control_period / model.opt.timestep))
-        self._pad_geoms = np.array([model.geom(f'{name}_link3').id
-                                    for name in self.hand.finger_names])
-        self._pad_bodies = model.geom_bodyid[self._pad_geoms]
-        self._pad_of_geom = np.full(model.ngeom, -1)     # finger index of a pad geom, else -1
-        self._pad_of_geom[self._pad_geoms] = np.arange(len(self._pad_geoms))
         self.reset()
 
     def set_objects(self, objects) -> None:
@@ -201,7 +197,7 @@ class HandSimulator:
         self._base_speed = 0.0          # m/s along the path to the target
         self._base_turn_speed = 0.0     # rad/s
         mujoco.mj_forward(self.model, self.data)
-        self._taxel_forces = self._spread_over_taxels([self._pad_contacts()])
+        self._taxel_forces = self._spread_over_taxels([self.data.sensordata.copy()])
         self._tactile = self.tactile_model.read(self._taxel_forces)
 
     # Commands --------------------------------------------------------------------------
@@ -294,7 +290,7 @@ class HandSimulator:
         divergences = self._divergences()
         start = self._steps
         end = start + self._steps_per_period
-        pad_contacts = []
+        samples = []
         for step in range(start, end):
             if step_callback is not None and step % callback_every == 0:
                 step_callback(min(step + callback_every, end) * dt)
@@ -303,7 +299,7 @@ class HandSimulator:
             if self._base_moving:
                 self._advance_base(dt)
             mujoco.mj_step(self.model, self.data)
-            pad_contacts.append(self._pad_contacts())
+            samples.append(self.data.sensordata.copy())
         self._steps = end
         if self._divergences() != divergences:
             # MuJoCo reset its data after a divergence: restart the scene from its
@@ -313,50 +309,39 @@ class HandSimulator:
             return
         self.data.time = self._steps * dt
         # The pad's silicone and the sensor's sampling average the period's forces.
-        self._taxel_forces = self._spread_over_taxels(pad_contacts)
+        self._taxel_forces = self._spread_over_taxels(samples)
         self._tactile = self.tactile_model.read(self._taxel_forces)
 
-    def _pad_contacts(self) -> tuple | None:
-        """The pads' contacts at this step, or None if no pad touches anything.
+    def _spread_over_taxels(self, samples: list) -> np.ndarray:
+        """Normal force (3, 12) N on each taxel, averaged over the steps' sensordata samples.
 
-        Finger indices (n,), normal forces (n,) N, positions (n, 3) m relative to their
-        fingertip's origin in world axes, and that fingertip's rotation matrices (n, 9):
-        _spread_over_taxels turns a period's positions into the fingertips' frames at once.
-        """
-        if self.data.ncon == 0:
-            return None
-        contacts = self.data.contact
-        rows = contacts.efc_address
-        pads = self._pad_of_geom[contacts.geom].max(axis=1)
-        touching = ((pads >= 0) & (rows >= 0)).nonzero()[0]
-        if touching.size == 0:
-            return None
-        fingers = pads[touching]
-        bodies = self._pad_bodies[fingers]
-        # With elliptic cones the first constraint row of a contact is its normal force.
-        normal = self.data.efc_force[rows[touching]]
-        offsets = contacts.pos[touching] - self.data.xpos[bodies]
-        return fingers, normal, offsets, self.data.xmat[bodies]
-
-    def _spread_over_taxels(self, pad_contacts: list) -> np.ndarray:
-        """Normal force (3, 12) N on each taxel, averaged over the steps' pad contacts.
-
-        Each contact's normal force spreads over the taxels with a Gaussian of its
+        Each pad contact's normal force spreads over the taxels with a Gaussian of its
         distance to them (the silicone's spread, ModelOptions.taxel_spread), so that
         the reading does not depend on where MuJoCo puts the contact point.
         """
-        forces = np.zeros((len(self._pad_geoms), len(self.hand.fingertip.taxel_positions)))
-        touching = [contacts for contacts in pad_contacts if contacts is not None]
-        if not touching:
+        # A sample holds the pads' sensors only, finger after finger (mjcf.hand_xml).
+        per_pad = np.asarray(samples).reshape(len(samples), len(self.hand.finger_names), -1)
+        slots = per_pad[:, :, :PAD_SLOTS_WIDTH].reshape(
+            per_pad.shape[:2] + (PAD_CONTACT_SLOTS, -1))     # found, force (3), pos (3)
+        # Every slot's first value is the number of contacts found; the unused are zero.
+        used = np.arange(PAD_CONTACT_SLOTS) < slots[:, :, :1, 0]
+        forces = np.zeros((len(self.hand.finger_names),
+                           len(self.hand.fingertip.taxel_positions)))
+        if not used.any():
             return forces
-        fingers, normal, offsets, rotations = (np.concatenate(parts)
-                                               for parts in zip(*touching))
-        local = np.einsum('ni,nij->nj', offsets, rotations.reshape(-1, 3, 3))
+        steps, fingers, _ = used.nonzero()
+        contacts = slots[used]
+        pads = per_pad[steps, fingers, PAD_SLOTS_WIDTH:]    # origin (3), axes (3 x 3), world
+        # With elliptic cones a contact's first force component is its normal force.
+        normal = contacts[:, 1]
+        offsets = contacts[:, 4:7] - pads[:, :3]
+        axes = pads[:, 3:].reshape(-1, 3, 3)
+        local = np.einsum('ni,nji->nj', offsets, axes)
         distance2 = np.sum((local[:, None, :] - self.hand.fingertip.taxel_positions) ** 2,
                            axis=-1)
         spread = self.config.model.taxel_spread
         np.add.at(forces, fingers, normal[:, None] * np.exp(-distance2 / (2.0 * spread ** 2)))
-        return forces / len(pad_contacts)
+        return forces / len(samples)
 
     def _divergences(self) -> int:
         return sum(int(self.data.warning[w].number) for w in _DIVERGENCE_WARNINGS)

@@ -130,4 +130,21 @@
     <position name="r_middle_proximal" joint="r_hand_middle_1_joint" kp="2" kv="0.03" ctrlrange="0 1.5707963" forcerange="-0.2 0.2"/>
     <position name="r_middle_distal" tendon="middle_tendon" kp="20000" kv="60" ctrlrange="0 0.0157079635" forcerange="-12 12"/>
   </actuator>
+  <sensor>
+    <contact name="thumb_pad_contacts" geom1="thumb_link3" num="8" data="found force pos"/>
+    <framepos name="thumb_pad_pos" objtype="xbody" objname="thumb_link3"/>
+    <framexaxis name="thumb_pad_xaxis" objtype="xbody" objname="thumb_link3"/>
+    <frameyaxis name="thumb_pad_yaxis" objtype="xbody" objname="thumb_link3"/>
+    <framezaxis name="thumb_pad_zaxis" objtype="xbody" objname="thumb_link3"/>
+    <contact name="index_pad_contacts" geom1="index_link3" num="8" data="found force pos"/>
+    <framepos name="index_pad_pos" objtype="xbody" objname="index_link3"/>
+    <framexaxis name="index_pad_xaxis" objtype="xbody" objname="index_link3"/>
+    <frameyaxis name="index_pad_yaxis" objtype="xbody" objname="index_link3"/>
+    <framezaxis name="index_pad_zaxis" objtype="xbody" objname="index_link3"/>
+    <contact name="middle_pad_contacts" geom1="middle_link3" num="8" data="found force pos"/>
+    <framepos name="middle_pad_pos" objtype="xbody" objname="middle_link3"/>
+    <framexaxis name="middle_pad_xaxis" objtype="xbody" objname="middle_link3"/>
+    <frameyaxis name="middle_pad_yaxis" objtype="xbody" objname="middle_link3"/>
+    <framezaxis name="middle_pad_zaxis" objtype="xbody" objname="middle_link3"/>
+  </sensor>
 </mujoco>

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from icub_hand_sim.mjcf import model_files
+from icub_hand_sim.mjcf import model_files, PAD_SENSOR_QUANTITIES, PAD_SLOTS_WIDTH, pad_sensor
 from icub_hand_sim.scene import STANDARD_SCENES
 from icub_hand_sim.simulator import HandSimulator, SimConfig
 
@@ -58,3 +58,13 @@ def test_hand_does_not_collide_with_itself(hand):
     contacts = [sim.data.contact[i] for i in range(sim.data.ncon)]
     assert all(sim.model.geom_bodyid[c.geom1] not in hand_bodies
                or sim.model.geom_bodyid[c.geom2] not in hand_bodies for c in contacts)
+
+
+def test_the_pads_sensors_are_the_models_only_ones_finger_after_finger(hand):
+    """HandSimulator reads each physics step's sensordata as one block per pad."""
+    sim = HandSimulator(hand, SimConfig(), STANDARD_SCENES['scene_hanoi'])
+    names = [sim.model.sensor(i).name for i in range(sim.model.nsensor)]
+    assert names == [pad_sensor(finger, quantity) for finger in hand.finger_names
+                     for quantity in PAD_SENSOR_QUANTITIES]
+    assert sim.model.sensor(pad_sensor(hand.finger_names[0], 'contacts')).dim[0] == \
+        PAD_SLOTS_WIDTH
