@@ -225,12 +225,40 @@ def test_lockstep_advances_one_period_per_command(launch, ros_node):
     assert 'lockstep: no command' not in process.log_text()
 
 
+def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
+    """free_run_until_s lets a lock-stepped simulator run without commands up to that time."""
+    process = _start(launch, ros_node, lockstep=True, lockstep_timeout_s=20.0,
+                     real_time_factor=0.0, clock_period_s=PERIOD)
+    clocks = []
+    ros_node.create_subscription(Clock, '/clock', lambda m: clocks.append(_seconds(m.clock)),
+                                 10)
+    ros_node.create_publisher(Float64MultiArray, '/hand/position_commands', 10)  # silent
+    def stopped() -> bool:
+        before = list(clocks)
+        time.sleep(0.5)
+        return bool(before) and clocks == before
+
+    # Once the publisher is matched the simulator waits for a command: /clock stops.
+    assert wait_until(stopped, timeout=20.0)
+    start = clocks[-1]
+    until = start + 0.5
+    assert_parameter_cases(ros_node, 'hand_sim', [('free_run_until_s', until, True, '')])
+    assert wait_until(lambda: clocks and clocks[-1] >= until, timeout=20.0), clocks[-3:]
+    time.sleep(1.0)          # back in lockstep: no command, no further period
+    assert until <= clocks[-1] <= until + 2 * PERIOD + 1e-9, clocks[-3:]
+    # /clock every free_run_clock_period_s (0.1 s) while free, every period after it.
+    free = [t for t in clocks if start + PERIOD < t <= until]
+    assert len(free) <= 6 and np.all(np.diff(free) >= 0.1 - 1e-9), free
+    assert 'lockstep: no command' not in process.log_text()
+
+
 PARAMETER_CASES = [
     ('real_time_factor', 5.0, True, ''),
     ('position_error_m', [0.001, 0.002, 0.0], True, ''),
     ('lockstep_timeout_s', 0.0, False, 'lockstep_timeout_s must be > 0, got 0.0'),
     ('position_error_m', [0.001, -0.002, 0.0], False, 'position_error_m must be 3 half-widths'),
     ('seed', 3, False, 'read-only'),
+    ('free_run_until_s', -1.0, False, 'free_run_until_s must be >= 0, got -1.0'),
 ]
 
 

@@ -54,6 +54,40 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
     assert all(palm is not None and 'cube' in objects for _, palm, objects in samples)
 
 
+def test_a_recording_from_a_past_start_keeps_the_samples_taken_since(ros_node):
+    # A client that gets to the hold late records it from the palm's settle time: the
+    # samples a read took meanwhile still count.
+    clock = ros_node.create_publisher(Clock, '/clock', 10)
+    poses = ros_node.create_publisher(ObjectPoses, '/sim/object_poses', qos_profile_sensor_data)
+    client = NodeClient('test_late_recording_client')
+    try:
+        assert wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
+
+        def clock_at_5_s() -> bool:
+            clock.publish(Clock(clock=stamp(5.0)))
+            return client.now() == 5.0
+
+        assert wait_until(clock_at_5_s, 10.0)
+        for seconds in (4.98, 5.0, 5.02, 5.04):
+            poses.publish(_poses(seconds))
+            time.sleep(0.02)
+        time.sleep(0.3)
+        client.object_poses()       # takes the queued samples
+        recorded = []
+        recording = threading.Thread(target=lambda: recorded.append(
+            client.record_poses(0.06, start=5.0)))
+        recording.start()
+        assert wait_until(lambda: client._recording is not None, 5.0)
+        poses.publish(_poses(5.06))
+        recording.join(timeout=10.0)
+    finally:
+        client.close()
+    assert recorded, 'record_poses did not end with the sample stamped at its end'
+    start, samples = recorded[0]
+    assert start == 5.0
+    assert [round(sample_stamp, 3) for sample_stamp, _, _ in samples] == [5.0, 5.02, 5.04, 5.06]
+
+
 def test_joint_and_contact_reads_take_the_first_message_stamped_since_the_call(ros_node):
     clock = ros_node.create_publisher(Clock, '/clock', 10)
     joints = ros_node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)
@@ -109,8 +143,9 @@ def test_a_move_waits_for_the_palm_to_arrive_then_settle_by_the_stamps(ros_node)
     done = threading.Event()
     try:
         assert wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
-        waiting = threading.Thread(target=lambda: (client.wait_palm_settled(
-            DemoPose.of([0.0, 0.0, 0.05]), 0.003, 0.02, 0.1), done.set()))
+        settled = []
+        waiting = threading.Thread(target=lambda: (settled.append(client.wait_palm_settled(
+            DemoPose.of([0.0, 0.0, 0.05]), 0.003, 0.02, 0.1)), done.set()))
         waiting.start()
         for step, palm_z in enumerate((0.0, 0.02, 0.04, 0.048, 0.05, 0.05, 0.05, 0.05)):
             poses.publish(_poses(1.98 + 0.02 * step, palm_z))
@@ -119,6 +154,7 @@ def test_a_move_waits_for_the_palm_to_arrive_then_settle_by_the_stamps(ros_node)
         poses.publish(_poses(2.14, 0.05))
         assert wait_until(done.is_set, 10.0), 'still waiting after the sample of 2.14 s'
         waiting.join(timeout=10.0)
+        assert settled == [pytest.approx(2.14)]     # the settle time, for a recording
     finally:
         client.close()
 

@@ -27,7 +27,10 @@ from icub_grasp_demos.protocol import (CRITERIA, HoldRecord, judge_grasp, Judgem
                                        max_relative_displacement)
 
 
-HOLD_CLOCK_PERIOD = 0.1    # s of sim time between /clock messages while the controller holds
+# s of sim time that hand_sim runs free of lockstep beyond a hold's expected end
+FREE_RUN_MARGIN = 0.2
+# s of sim time at most of a free run that ends at release() (the Hanoi carry and place)
+OPEN_FREE_RUN = 600.0
 
 
 @dataclass(frozen=True)
@@ -148,7 +151,7 @@ class Grasper:
         arm = client.parameters('hand_sim', (
             'base_linear_speed', 'base_angular_speed', 'base_linear_acceleration',
             'base_angular_acceleration', 'position_error_m', 'initial_base_position',
-            'initial_base_orientation', 'lockstep', 'clock_period_s'))
+            'initial_base_orientation', 'lockstep'))
         self.arm_speed = float(arm['base_linear_speed'])              # m/s
         self.arm_turn_speed = float(arm['base_angular_speed'])        # rad/s
         self.arm_acceleration = float(arm['base_linear_acceleration'])      # m/s^2
@@ -156,13 +159,10 @@ class Grasper:
         self.arm_error = float(max(arm['position_error_m']))          # m, largest e_p
         self.initial_palm = Pose.of(arm['initial_base_position'],
                                     arm['initial_base_orientation'])
-        # The jobs' hand_sim waits for every command (lockstep) and sends /clock every
-        # clock_period_s: the pace it keeps while the controller acts. Both paces are set
-        # in their order: hand_sim applies one parameter after the other, and in lockstep
-        # it waits for commands that the controller sends only on a /clock.
-        self._acting_pace = {'clock_period_s': arm['clock_period_s'], 'lockstep': True} \
-            if arm['lockstep'] else None
-        self._paced = self._acting_pace is not None
+        # The jobs' hand_sim waits for every command (lockstep) while the controller acts;
+        # while it holds, hand_sim runs free up to a sim time set here (_run_free).
+        self._lockstep = bool(arm['lockstep'])
+        self._free_until = 0.0          # sim s: the end of the free run last set
         self._plans: dict[str, Plan] = {}
         self._grasping = False          # the controller holds (or stopped) a grasp: open first
         self._opening = None            # the open signal's pending answer (NodeClient.start_open)
@@ -199,18 +199,24 @@ class Grasper:
             return self.initial_palm
         return self.client.palm_command
 
-    def move_palm(self, pose: Pose) -> None:
+    def arm_travel_time(self, pose: Pose) -> float:
+        """Sim s the arm takes from the palm pose last commanded to pose."""
+        distance, turn = self.palm().offset_to(pose)
+        # The arm's error may lengthen the path by up to twice its largest 3D size.
+        distance += 2.0 * np.sqrt(3.0) * self.arm_error
+        return max(travel_time(distance, self.arm_speed, self.arm_acceleration),
+                   travel_time(turn, self.arm_turn_speed, self.arm_turn_acceleration))
+
+    def move_palm(self, pose: Pose) -> float:
         """Command the arm; wait for its travel time, its arrival, and its settle time.
 
         The arrival is seen in the ground truth (as iCub's checkMotionDone reports it).
+        Returns the sim time s the palm counts as settled from.
         """
-        distance, turn = self.palm().offset_to(pose)
+        duration = self.arm_travel_time(pose)
         self.client.command_palm(pose)
-        # The arm's error may lengthen the path by up to twice its largest 3D size.
-        distance += 2.0 * np.sqrt(3.0) * self.arm_error
-        self.client.sleep(max(travel_time(distance, self.arm_speed, self.arm_acceleration),
-                              travel_time(turn, self.arm_turn_speed, self.arm_turn_acceleration)))
-        self.client.wait_palm_settled(
+        self.client.sleep(duration)
+        return self.client.wait_palm_settled(
             pose, np.sqrt(3.0) * self.arm_error + self.settings.arrival_tolerance,
             self.settings.arrival_turn_tolerance, self.settings.settle_time)
 
@@ -235,16 +241,24 @@ class Grasper:
                                   objects[object_id], preset.vertices)
 
     def lift_and_hold(self, object_id: str, rest_height: float, hold_time: float,
-                      on_phase=None) -> HoldRecord:
-        """Lift the palm, hold for hold_time s, sampling the object against the palm."""
+                      on_phase=None, free_until_release: bool = False) -> HoldRecord:
+        """Lift the palm, hold for hold_time s, sampling the object against the palm.
+
+        The simulator runs free meanwhile (see _run_free): for the lift and the hold,
+        or, with free_until_release, until release().
+        """
         lifted = self.client.palm_command.translated([0.0, 0.0, self.settings.lift_height])
-        self.move_palm(lifted)
+        self._run_free(None if free_until_release else
+                       self.arm_travel_time(lifted) + self.settings.settle_time + hold_time)
+        settled = self.move_palm(lifted)
         if on_phase:
             on_phase('lifted')
-        start, recorded = self.client.record_poses(hold_time)
+        # The hold is timed from the settled palm, however late this client gets to it.
+        start, recorded = self.client.record_poses(hold_time, start=settled)
+        in_contact = self.client.fingers_in_contact()       # at the hold's end
         samples = [s for s in recorded if object_id in s[2] and s[1] is not None]
         if not samples:
-            return HoldRecord(0.0, float('nan'), float('nan'), self.client.fingers_in_contact())
+            return HoldRecord(0.0, float('nan'), float('nan'), in_contact)
         rises = [s[2][object_id].position[2] - rest_height for s in samples]
         displacement = max_relative_displacement([s[1] for s in samples],
                                                  [s[2][object_id] for s in samples])
@@ -252,15 +266,16 @@ class Grasper:
         # the transport lost does not shorten it (an object cannot leave the hand and
         # come back), while every sample that arrived must show it lifted and in place.
         duration = samples[-1][0] - start
-        return HoldRecord(duration, float(min(rises)), displacement,
-                          self.client.fingers_in_contact())
+        return HoldRecord(duration, float(min(rises)), displacement, in_contact)
 
     def grasp(self, preset: ObjectPreset, object_id: str, estimated: Pose, plan: Plan | None,
               strategy: int = ExecuteGrasp.Goal.PLANNED, hold_time: float | None = None,
-              measure: bool = True, on_phase=None) -> GraspOutcome:
+              measure: bool = True, on_phase=None,
+              free_until_release: bool = False) -> GraspOutcome:
         """Approach the estimated pose, grasp, lift and hold; the hand keeps holding.
 
-        on_phase(name), if given, is called at 'approached', 'grasped' and 'lifted'.
+        on_phase(name), if given, is called at 'approached', 'grasped' and 'lifted';
+        free_until_release: see lift_and_hold.
         """
         hold_time = self.settings.hold_time if hold_time is None else hold_time
         palm_grasp = grasp_palm_pose(preset, estimated)
@@ -278,8 +293,8 @@ class Grasper:
                                 palm_grasp, execute_time)
         if on_phase:
             on_phase('grasped')
-        self._pace_simulator(False)
-        record = self.lift_and_hold(object_id, rest_height, hold_time, on_phase)
+        record = self.lift_and_hold(object_id, rest_height, hold_time, on_phase,
+                                    free_until_release)
         judgement = judge_grasp(
             record, object_size(preset), required_hold=hold_time * 0.98,
             required_rise=self.settings.required_rise_fraction * self.settings.lift_height,
@@ -308,26 +323,33 @@ class Grasper:
     def _start_open(self) -> None:
         """Send the open signal if the controller still holds (or stopped) a grasp."""
         if self._grasping:
-            self._pace_simulator(True)
+            self._end_free_run()
             self._opening = self.client.start_open()
             self._grasping = False
 
-    def _pace_simulator(self, with_controller: bool) -> None:
-        """Lockstep with the controller on or off, where hand_sim ran in lockstep to begin with.
+    def _run_free(self, duration: float | None) -> None:
+        """Let a lock-stepped hand_sim run free for duration s of sim time (None: to release).
 
-        Off from the moment the controller holds until its open signal: in HOLD (and
-        STOPPED) the controller keeps the set-points as they settled, so waiting for each
-        of its commands changes no physics. The lift, the hold and the carry then run at
-        the simulator's own pace, with /clock every HOLD_CLOCK_PERIOD s (nothing acts at
-        the control rate meanwhile, and every /clock wakes the controller and evaluator).
-        On again before the open signal: the open, the next touch and grasp act on the
-        contacts of every control period.
+        Only while the controller holds: in HOLD (and STOPPED) it keeps the set-points as
+        they settled, so waiting for each of its commands changes no physics. hand_sim
+        then runs at its own pace, with /clock every free_run_clock_period_s (nothing acts
+        at the control rate meanwhile, and every /clock wakes the controller and
+        evaluator), and goes back to lockstep by itself at the end: a client that reacts
+        late to the end of a hold, on cores the free simulator keeps busy, no longer lets
+        it run on. The open, the touch and the grasp act on every period's contacts.
         """
-        if self._acting_pace is None or with_controller == self._paced:
+        if not self._lockstep:
             return
-        self.client.set_parameters('hand_sim', self._acting_pace if with_controller else {
-            'lockstep': False, 'clock_period_s': HOLD_CLOCK_PERIOD})
-        self._paced = with_controller
+        until = self.client.now() + (OPEN_FREE_RUN if duration is None
+                                     else duration + FREE_RUN_MARGIN)
+        self.client.set_parameters('hand_sim', {'free_run_until_s': until})
+        self._free_until = until
+
+    def _end_free_run(self) -> None:
+        """Lockstep again now, unless the free run is over already (before an open signal)."""
+        if self._free_until > self.client.now():
+            self.client.set_parameters('hand_sim', {'free_run_until_s': 0.0})
+        self._free_until = 0.0
 
     def _wait_open(self) -> None:
         if self._opening is not None:
@@ -336,7 +358,7 @@ class Grasper:
 
     def release(self, retreat_height: float | None = None) -> None:
         """Open the hand (the controller's open signal), then move the palm up."""
-        self._pace_simulator(True)
+        self._end_free_run()
         self.client.open_hand()
         self._grasping = False
         if self.client.palm_command is not None:

@@ -8,6 +8,7 @@ bounded in wall time and raises NodeError with the reason when it runs out.
 """
 
 import argparse
+from collections import deque
 import pathlib
 import sys
 import threading
@@ -39,6 +40,7 @@ _LONGEST_POLL_S = 0.1           # wall s: longest time between two checks of a w
 _FASTEST_REAL_TIME_FACTOR = 50.0  # sim s per wall s the simulator can run at (alone: 28-39)
 _STAMP_TOLERANCE_S = 1e-6       # sim s: stamps are whole nanoseconds of float times
 POSE_HISTORY_DEPTH = 500        # samples (10 s at 50 Hz) of /sim/object_poses held untaken
+_RECENT_POSES = 100             # samples (2 s) taken, kept for a recording that starts late
 SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
 NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
 
@@ -107,6 +109,7 @@ class NodeClient:
         self._latest_converted: dict[str, Pose] | None = None   # of _latest_poses, once
         self._object_stamp = -1.0
         self._recording: list | None = None
+        self._recent = deque(maxlen=_RECENT_POSES)     # (stamp s, msg) of the last taken
         self._recording_window = (0.0, 0.0)   # sim s: first and last stamp recorded
         self.palm_command: Pose | None = None
         self.waiting_for = 'the node graph'
@@ -155,14 +158,21 @@ class NodeClient:
         with self._lock:
             while (msg := self._readers['/sim/object_poses'].take()) is not None:
                 stamp = _seconds(msg.header.stamp)
+                self._recent.append((stamp, msg))
                 converted = None
                 if self._recording is not None and \
                         self._recording_window[0] <= stamp <= self._recording_window[1]:
-                    converted = _poses_from_msg(msg)
-                    self._recording.append((stamp, converted.get(ObjectPoses.PALM_ID),
-                                            converted))
+                    sample = self._recorded(stamp, msg)
+                    self._recording.append(sample)
+                    converted = sample[2]
                 self._latest_poses, self._latest_converted = msg, converted
                 self._object_stamp = stamp
+
+    @staticmethod
+    def _recorded(stamp: float, msg: ObjectPoses) -> tuple:
+        """A recording's sample of a message: (stamp s, palm pose, {id: pose})."""
+        converted = _poses_from_msg(msg)
+        return stamp, converted.get(ObjectPoses.PALM_ID), converted
 
     def _object_poses(self) -> dict[str, Pose]:
         """{id: pose} of the newest /sim/object_poses sample taken (palm included).
@@ -262,12 +272,13 @@ class NodeClient:
         return dict(zip(msg.name, msg.position))
 
     def wait_palm_settled(self, target: Pose, tolerance: float, turn_tolerance: float,
-                          settle: float, wall_timeout: float = 30.0) -> None:
+                          settle: float, wall_timeout: float = 30.0) -> float:
         """Wait until /sim/object_poses shows the palm at target, then settle s more.
 
         At target: within tolerance m and turn_tolerance rad. Timed by the samples'
         stamps, not by this client's clock: the clock of a client that fell behind
-        the simulator is stale, and a wait measured from it ends early.
+        the simulator is stale, and a wait measured from it ends early. Returns the
+        sim time s the palm counts as settled from (its arrival plus settle).
         """
         arrival = []
 
@@ -286,22 +297,28 @@ class NodeClient:
         end = arrival[0] + settle - _STAMP_TOLERANCE_S
         self._wait(lambda: self._object_stamp >= end, wall_timeout,
                    f'{settle:.2f} s of /sim/object_poses after the palm arrived', sim_end=end)
+        return arrival[0] + settle
 
-    def record_poses(self, duration: float, wall_timeout: float = 60.0) -> tuple[float, list]:
-        """(start, samples): every (stamp s, palm pose, object poses) over the next duration s.
+    def record_poses(self, duration: float, start: float | None = None,
+                     wall_timeout: float = 60.0) -> tuple[float, list]:
+        """(start, samples): every (stamp s, palm pose, object poses) from start for duration s.
 
-        start is the sim time the recording began; samples stamped before it, still
-        queued when it began, are left out (a lagging client would otherwise record
-        the lift as part of the hold), and so are those stamped after its end.
-        Recording ends with the first sample stamped at the end, not with the clock
-        reaching it: /clock runs ahead of the poses of the same instant, so the last
-        sample would otherwise be missed whenever DDS delivers it late.
+        start: sim time s the recording begins, e.g. the palm's settle time, now if None.
+        A client that comes late still records from there: the samples taken since
+        are kept (the last _RECENT_POSES), the queued ones are taken next. Samples
+        stamped before start (a lagging client would otherwise record the lift as
+        part of the hold) or after its end are left out. Recording ends with the
+        first sample stamped at the end, not with the clock reaching it: /clock runs
+        ahead of the poses of the same instant, so the last sample would otherwise be
+        missed whenever DDS delivers it late.
         """
-        start = self.now()
+        start = self.now() if start is None else start
         end = start + duration
+        window = (start - _STAMP_TOLERANCE_S, end + _STAMP_TOLERANCE_S)
         with self._lock:
-            self._recording = []
-            self._recording_window = (start - _STAMP_TOLERANCE_S, end + _STAMP_TOLERANCE_S)
+            self._recording = [self._recorded(stamp, msg) for stamp, msg in self._recent
+                               if window[0] <= stamp <= window[1]]
+            self._recording_window = window
         try:
             self._wait(lambda: self._object_stamp >= end - _STAMP_TOLERANCE_S, wall_timeout,
                        f'{duration:.2f} s of /sim/object_poses', sim_end=end)

@@ -18,9 +18,10 @@ FINGERS = ('thumb', 'index', 'middle')
 class FakeGraph:
     """Blocks that stay where they are put, ride in a closed hand and fall when it opens."""
 
-    def __init__(self, grasp_reach=0.02, drop_on_carry=False, lockstep=True):
+    def __init__(self, grasp_reach=0.02, drop_on_carry=False, lockstep=True, late=0.0):
         self.lockstep = lockstep
-        self.clock_period = 0.02
+        self.free_until = 0.0       # hand_sim's free_run_until_s
+        self.late = late            # s of sim time the client reacts late to a hold's end
         self.grasped_at = None
         self.palm_command = None
         self.poses: dict[str, Pose] = {}
@@ -31,7 +32,7 @@ class FakeGraph:
         self.grasp_reach = grasp_reach
         self.drop_on_carry = drop_on_carry
         self.snapshots = []
-        self.calls = []             # open signals, scene changes, palm commands, lockstep
+        self.calls = []             # open signals, scene changes, palm commands, free runs
 
     # The parts of NodeClient the demos use.
     def wait_ready(self, timeout):
@@ -44,17 +45,20 @@ class FakeGraph:
         values = {'base_linear_speed': 0.2, 'base_linear_acceleration': 1.0,
                   'base_angular_acceleration': 5.0, 'position_error_m': [0.0, 0.0, 0.0],
                   'initial_base_position': [0.0, 0.0, 0.15], 'base_angular_speed': 1.0,
-                  'initial_base_orientation': [1.0, 0.0, 0.0, 0.0], 'lockstep': self.lockstep,
-                  'clock_period_s': self.clock_period}
+                  'initial_base_orientation': [1.0, 0.0, 0.0, 0.0], 'lockstep': self.lockstep}
         return {name: values[name] for name in names}
 
     def set_parameters(self, node, values):
-        assert node == 'hand_sim' and set(values) == {'lockstep', 'clock_period_s'}
-        for name, value in values.items():      # one after the other, as a node does
-            setattr(self, 'clock_period' if name == 'clock_period_s' else name, value)
-            # In lockstep, a /clock slower than the control period stalls the loop.
-            assert not self.lockstep or self.clock_period == 0.02, 'lockstep on a slow clock'
-        self.calls.append(f'lockstep {self.lockstep}, clock {self.clock_period:g} s')
+        assert node == 'hand_sim' and set(values) == {'free_run_until_s'}
+        self.free_until = values['free_run_until_s']
+        self.calls.append('free run' if self.free_until > self.time else 'lockstep')
+
+    def now(self):
+        return self.time
+
+    def _controller_acts(self):
+        # The open, touch and grasp act on every period's contacts: only in lockstep.
+        assert not self.lockstep or self.time >= self.free_until, 'hand_sim runs free'
 
     def set_scene(self, objects):
         self.calls.append('set_scene')
@@ -71,6 +75,7 @@ class FakeGraph:
 
     def wait_palm_settled(self, target, tolerance, turn_tolerance, settle, wall_timeout=30.0):
         self.sleep(settle)          # a perfect arm: there when its travel time is over
+        return self.time
 
     def object_poses(self, wall_timeout=10.0):
         return dict(self.poses)
@@ -96,6 +101,7 @@ class FakeGraph:
         return result
 
     def execute(self, goal, timeout):
+        self._controller_acts()
         def miss(name):     # distance m from where the fingers close on this block
             reach = self.palm_command.compose(nominal_object_in_palm(preset(name)))
             return np.linalg.norm(self.poses[name].position - reach.position)
@@ -125,6 +131,7 @@ class FakeGraph:
         return self.wait_open(self.start_open())
 
     def start_open(self):
+        self._controller_acts()
         self.calls.append('start_open')
         if self.held:
             self._release()
@@ -140,11 +147,12 @@ class FakeGraph:
     def joint_positions(self):
         return {}
 
-    def record_poses(self, duration, wall_timeout=60.0):
+    def record_poses(self, duration, start=None, wall_timeout=60.0):
         self.recording = []
-        start = self.time
-        self.sleep(duration)
+        start = self.time if start is None else start
+        self.sleep(start + duration - self.time)
         samples, self.recording = self.recording, None
+        self.time += self.late
         return start, samples
 
     def save_snapshot(self, path, width=640, height=480, camera=''):
@@ -182,7 +190,8 @@ def test_the_hand_opens_while_the_next_scene_is_set_and_before_the_descent():
     grasper.approach(palm_grasp)
     hover, descent = (f'palm z {z:.3f}' for z in (
         palm_grasp.position[2] + grasper.settings.approach_height, palm_grasp.position[2]))
-    assert graph.calls == ['lockstep True, clock 0.02 s', 'start_open', 'set_scene', hover,
+    # The free run of the 0.1 s hold is not over yet: lockstep before the open signal.
+    assert graph.calls == ['lockstep', 'start_open', 'set_scene', hover,
                            'wait_open opening', descent]
     graph.calls.clear()
     grasper.finish()                # nothing held since the last open: nothing to send
@@ -204,22 +213,39 @@ def test_a_missed_grasp_stops_the_game(tmp_path):
     assert len(moves) == 1 and moves[0]['grasp'].startswith('failed')
 
 
-def _lockstep_and_grasp_calls(graph):
+def _pace_and_grasp_calls(graph):
     return [call for call in graph.calls
-            if call in ('holds', 'start_open') or call.startswith('lockstep')]
+            if call in ('holds', 'start_open', 'free run', 'lockstep')]
 
 
-def test_the_simulator_leaves_lockstep_only_while_the_controller_holds(tmp_path):
+def test_the_simulator_runs_free_only_while_the_controller_holds(tmp_path):
     graph = FakeGraph()
     assert play(graph, parse_args(['--results', str(tmp_path), '--blocks', '2'])) == 0
-    # Off once the controller holds, back on before every open signal: every move's
-    # approach, touch and grasp runs in lockstep, with /clock at the jobs' period.
-    assert _lockstep_and_grasp_calls(graph) == 3 * [
-        'holds', 'lockstep False, clock 0.1 s', 'lockstep True, clock 0.02 s', 'start_open']
-    assert graph.lockstep and graph.clock_period == 0.02
+    # Free once the controller holds, through the carry, in lockstep again before every
+    # open signal (FakeGraph asserts that the controller acts only in lockstep).
+    assert _pace_and_grasp_calls(graph) == 3 * ['holds', 'free run', 'lockstep', 'start_open']
+    assert graph.free_until == 0.0
+
+
+def test_a_hold_runs_free_for_its_own_length_only(tmp_path):
+    graph = FakeGraph(late=0.5)
+    grasper = Grasper(graph, GraspSettings(hold_time=1.0))
+    block = preset('hanoi_1')
+    true_pose = Pose.of([0.0, 0.13, block.height / 2])
+    grasper.new_scene([scene_object('hanoi_1', block, true_pose)])
+    start = graph.time
+    outcome = grasper.grasp(block, 'hanoi_1', true_pose, grasper.plan(block), measure=False)
+    assert outcome.judgement.success
+    # Up to the lift's travel and settle time, the hold and a margin: over before the
+    # client, 0.5 s late, sends the open signal, which then needs no parameter call.
+    assert start + 1.0 < graph.free_until < graph.time
+    assert outcome.record.hold_duration >= 1.0 - 0.02
+    graph.calls.clear()
+    grasper.finish()
+    assert _pace_and_grasp_calls(graph) == ['start_open']
 
 
 def test_a_simulator_not_in_lockstep_is_left_so(tmp_path):
     graph = FakeGraph(lockstep=False)
     assert play(graph, parse_args(['--results', str(tmp_path), '--blocks', '2'])) == 0
-    assert _lockstep_and_grasp_calls(graph) == 3 * ['holds', 'start_open']
+    assert _pace_and_grasp_calls(graph) == 3 * ['holds', 'start_open']

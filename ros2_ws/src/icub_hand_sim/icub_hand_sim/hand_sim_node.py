@@ -45,6 +45,11 @@ PARAMETERS = {
     'lockstep_timeout_s': (1.0, 's of wall time to wait for a command in lockstep', True),
     'clock_period_s': (0.0, 's of sim time between /clock messages; 0 = every physics step',
                        True),
+    'free_run_until_s': (0.0, 's of sim time until which the simulator runs free of lockstep, '
+                         'with /clock every free_run_clock_period_s; lockstep and '
+                         'clock_period_s apply again from then on (0 = not free)', True),
+    'free_run_clock_period_s': (0.1, 's of sim time between /clock messages while free of '
+                                'lockstep (free_run_until_s)', True),
     'position_error_m': ([0.0, 0.0, 0.0], 'm, half-widths (x, y, z) of the uniform error '
                          'added to every base pose command (e_p)', True),
     'base_linear_speed': (0.1, 'm/s, speed limit of the stand-in arm', True),
@@ -71,7 +76,8 @@ _ARM_LIMITS = ('base_linear_speed', 'base_angular_speed', 'base_linear_accelerat
 
 def _check_parameter(name: str, value) -> str | None:
     """The reason a parameter value is invalid, or None when it is valid."""
-    if name in ('real_time_factor', 'clock_period_s') and not value >= 0.0:
+    if name in ('real_time_factor', 'clock_period_s', 'free_run_until_s',
+                'free_run_clock_period_s') and not value >= 0.0:
         return f'{name} must be >= 0, got {value}'
     if name in ('lockstep_timeout_s', *_ARM_LIMITS, 'timestep_s',
                 'tactile_full_scale_force_n') and not value > 0.0:
@@ -277,12 +283,19 @@ class HandSimNode(Node):
             nanoseconds, 1_000_000_000)
         self._clock_pub.publish(self._clock_msg)
 
+    def _running_free(self) -> bool:
+        return self.sim.time < self._live['free_run_until_s']
+
     def _wait_for_command(self) -> None:
-        """In lockstep, wait (bounded) until a command has arrived since the last period."""
+        """In lockstep, wait (bounded) until a command has arrived since the last period.
+
+        A free run set meanwhile (free_run_until_s) ends the wait.
+        """
         if not self._live['lockstep'] or self.count_publishers(COMMAND_TOPIC) == 0:
             return
         deadline = time.monotonic() + self._live['lockstep_timeout_s']
-        while not self._command_arrived.is_set() and not self._stop.is_set():
+        while not self._command_arrived.is_set() and not self._stop.is_set() \
+                and not self._running_free():
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 self.get_logger().warning(
@@ -295,9 +308,12 @@ class HandSimNode(Node):
     def _run(self) -> None:
         next_wall = time.monotonic()
         while not self._stop.is_set():
-            self._wait_for_command()
+            if not self._running_free():
+                self._wait_for_command()
+            free = self._running_free()
             timestep = self.sim.model.opt.timestep
-            clock_every = max(1, round(self._live['clock_period_s'] / timestep))
+            clock_period = self._live['free_run_clock_period_s' if free else 'clock_period_s']
+            clock_every = max(1, round(clock_period / timestep))
             try:
                 with self._lock:
                     diverged = self.sim.diverged
