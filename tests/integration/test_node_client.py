@@ -176,3 +176,22 @@ def test_parameters_are_set_through_the_node_s_service_and_a_refusal_names_its_r
         assert ros_node.get_parameter('real_time_factor').value == 0.0
     finally:
         client.close()
+
+
+def test_a_late_client_sees_the_palm_arrive_at_the_first_sample_there(ros_node):
+    # Samples of the palm rising, arriving at 2.04 s, all queued before the client looks:
+    # it takes them at once, and the settle time is still 2.04 + 0.1 s, not its own.
+    poses = ros_node.create_publisher(ObjectPoses, '/sim/object_poses', qos_profile_sensor_data)
+    client = NodeClient('test_late_arrival_client')
+    try:
+        assert wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
+        heights = (0.0, 0.02, 0.04, 0.048, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05)
+        for step, palm_z in enumerate(heights):
+            poses.publish(_poses(1.98 + 0.02 * step, palm_z))
+            time.sleep(0.02)
+        time.sleep(0.3)
+        settled = client.wait_palm_settled(DemoPose.of([0.0, 0.0, 0.05]), 0.003, 0.02, 0.1,
+                                           wall_timeout=5.0)
+    finally:
+        client.close()
+    assert settled == pytest.approx(2.14)

@@ -86,6 +86,17 @@ def _pose_from_msg(msg) -> Pose:
     return Pose.of([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
 
 
+def _palm_from_msg(msg: ObjectPoses) -> Pose | None:
+    """The palm's pose in an ObjectPoses message; None if it has none or an invalid one."""
+    for object_id, pose in zip(msg.object_ids, msg.poses):
+        if object_id == ObjectPoses.PALM_ID:
+            try:
+                return _pose_from_msg(pose)
+            except ValueError:
+                return None
+    return None
+
+
 def _poses_from_msg(msg: ObjectPoses) -> dict[str, Pose]:
     """{id: pose} of an ObjectPoses message, leaving out invalid poses."""
     poses = {}
@@ -112,6 +123,7 @@ class NodeClient:
         self._recent = deque(maxlen=_RECENT_POSES)     # (stamp s, msg) of the last taken
         self._recording_window = (0.0, 0.0)   # sim s: first and last stamp recorded
         self.palm_command: Pose | None = None
+        self._palm_command_time = -float('inf')     # sim s the last palm command was sent
         self.waiting_for = 'the node graph'
         # Every stream is read on demand (icub_node_runner.readers): Python takes samples
         # only when a call or a wait asks. Taken by an executor, /clock and
@@ -277,19 +289,27 @@ class NodeClient:
 
         At target: within tolerance m and turn_tolerance rad. Timed by the samples'
         stamps, not by this client's clock: the clock of a client that fell behind
-        the simulator is stale, and a wait measured from it ends early. Returns the
-        sim time s the palm counts as settled from (its arrival plus settle).
+        the simulator is stale, and a wait measured from it ends early. Every sample
+        since the last palm command counts, those a late client took at once too
+        (the last _RECENT_POSES): the arrival is the first that shows the palm at
+        target. Returns the sim time s the palm counts as settled from (its arrival
+        plus settle).
         """
         arrival = []
+        checked = [self._palm_command_time]     # the newest stamp looked at
 
         def arrived() -> bool:
-            stamp = self._object_stamp
-            palm = self._object_poses().get(ObjectPoses.PALM_ID)
-            if palm is None:
-                return False
-            distance, turn = palm.offset_to(target)
-            if distance <= tolerance and turn <= turn_tolerance:
-                arrival.append(stamp)
+            with self._lock:
+                new = [(stamp, msg) for stamp, msg in self._recent if stamp > checked[0]]
+            for stamp, msg in new:
+                checked[0] = stamp
+                palm = _palm_from_msg(msg)
+                if palm is None:
+                    continue
+                distance, turn = palm.offset_to(target)
+                if distance <= tolerance and turn <= turn_tolerance:
+                    arrival.append(stamp)
+                    break
             return bool(arrival)
 
         self._wait(arrived, wall_timeout,
@@ -451,6 +471,7 @@ class NodeClient:
          msg.pose.orientation.w) = (float(v) for v in pose.quaternion)
         self._base_publisher.publish(msg)
         self.palm_command = pose
+        self._palm_command_time = _seconds(msg.header.stamp)
 
     def wait_for_subscribers(self, wall_timeout: float = 10.0) -> None:
         """Wait until the simulator listens to the arm's pose commands."""
