@@ -14,6 +14,7 @@ from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
 import numpy as np
 import pytest
+from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -229,26 +230,29 @@ def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
     """free_run_until_s lets a lock-stepped simulator run without commands up to that time."""
     process = _start(launch, ros_node, lockstep=True, lockstep_timeout_s=20.0,
                      real_time_factor=0.0, clock_period_s=PERIOD)
-    clocks = []
+    clocks, samples = [], []
     ros_node.create_subscription(Clock, '/clock', lambda m: clocks.append(_seconds(m.clock)),
                                  10)
+    ros_node.create_subscription(JointState, '/joint_states', lambda m: samples.append(
+        _seconds(m.header.stamp)), qos_profile_sensor_data)
     ros_node.create_publisher(Float64MultiArray, '/hand/position_commands', 10)  # silent
-    def stopped() -> bool:
-        before = list(clocks)
-        time.sleep(0.5)
-        return bool(before) and clocks == before
 
-    # Once the publisher is matched the simulator waits for a command: /clock stops.
+    def stopped() -> bool:
+        before = list(samples)
+        time.sleep(0.5)
+        return bool(before) and samples == before
+
+    # Once the publisher is matched the simulator waits for a command: its streams stop.
     assert wait_until(stopped, timeout=20.0)
-    start = clocks[-1]
+    start = samples[-1]
     until = start + 0.5
     assert_parameter_cases(ros_node, 'hand_sim', [('free_run_until_s', until, True, '')])
-    assert wait_until(lambda: clocks and clocks[-1] >= until, timeout=20.0), clocks[-3:]
-    time.sleep(1.0)          # back in lockstep: no command, no further period
-    assert until <= clocks[-1] <= until + 2 * PERIOD + 1e-9, clocks[-3:]
-    # /clock every free_run_clock_period_s (0.1 s) while free, every period after it.
+    assert wait_until(lambda: samples[-1] >= until - 1e-9, timeout=20.0), samples[-3:]
+    assert wait_until(stopped, timeout=20.0)    # back in lockstep: no command, no period
+    assert samples[-1] <= until + PERIOD + 1e-9, samples[-3:]
+    # /clock every free_run_clock_period_s (0.1 s) while free, not every period.
     free = [t for t in clocks if start + PERIOD < t <= until]
-    assert len(free) <= 6 and np.all(np.diff(free) >= 0.1 - 1e-9), free
+    assert 3 <= len(free) <= 6 and np.all(np.diff(free) >= 0.1 - 1e-9), free
     assert 'lockstep: no command' not in process.log_text()
 
 

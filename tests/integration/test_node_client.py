@@ -1,5 +1,6 @@
 """The demos' NodeClient against the test's node, which stands in for hand_sim's streams."""
 
+import contextlib
 import threading
 import time
 
@@ -24,12 +25,12 @@ def _poses(seconds: float, palm_z: float = 0.0) -> ObjectPoses:
     return msg
 
 
-def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
-    # A client that lags behind its pose stream still finds the lift's last samples queued
-    # when the hold's recording begins: they must not count as part of the hold.
+@contextlib.contextmanager
+def _client_with_clock_at_5_s(ros_node, name: str):
+    """(NodeClient whose clock reads 5 s, the publisher of its /sim/object_poses)."""
     clock = ros_node.create_publisher(Clock, '/clock', 10)
     poses = ros_node.create_publisher(ObjectPoses, '/sim/object_poses', qos_profile_sensor_data)
-    client = NodeClient('test_recording_client')
+    client = NodeClient(name)
     try:
         assert wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
 
@@ -38,6 +39,15 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
             return client.now() == 5.0
 
         assert wait_until(clock_at_5_s, 10.0)
+        yield client, poses
+    finally:
+        client.close()
+
+
+def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
+    # A client that lags behind its pose stream still finds the lift's last samples queued
+    # when the hold's recording begins: they must not count as part of the hold.
+    with _client_with_clock_at_5_s(ros_node, 'test_recording_client') as (client, poses):
         recorded = []
         recording = threading.Thread(target=lambda: recorded.append(client.record_poses(0.04)))
         recording.start()
@@ -45,8 +55,6 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
         for seconds in (4.98, 5.0, 5.02, 5.04):
             poses.publish(_poses(seconds))
         recording.join(timeout=10.0)
-    finally:
-        client.close()
     assert recorded, 'record_poses did not end with the sample stamped at its end'
     start, samples = recorded[0]
     assert start == 5.0
@@ -57,17 +65,7 @@ def test_a_recording_leaves_out_samples_stamped_before_it_began(ros_node):
 def test_a_recording_from_a_past_start_keeps_the_samples_taken_since(ros_node):
     # A client that gets to the hold late records it from the palm's settle time: the
     # samples a read took meanwhile still count.
-    clock = ros_node.create_publisher(Clock, '/clock', 10)
-    poses = ros_node.create_publisher(ObjectPoses, '/sim/object_poses', qos_profile_sensor_data)
-    client = NodeClient('test_late_recording_client')
-    try:
-        assert wait_until(lambda: poses.get_subscription_count() > 0, 10.0)
-
-        def clock_at_5_s() -> bool:
-            clock.publish(Clock(clock=stamp(5.0)))
-            return client.now() == 5.0
-
-        assert wait_until(clock_at_5_s, 10.0)
+    with _client_with_clock_at_5_s(ros_node, 'test_late_recording_client') as (client, poses):
         for seconds in (4.98, 5.0, 5.02, 5.04):
             poses.publish(_poses(seconds))
             time.sleep(0.02)
@@ -80,8 +78,6 @@ def test_a_recording_from_a_past_start_keeps_the_samples_taken_since(ros_node):
         assert wait_until(lambda: client._recording is not None, 5.0)
         poses.publish(_poses(5.06))
         recording.join(timeout=10.0)
-    finally:
-        client.close()
     assert recorded, 'record_poses did not end with the sample stamped at its end'
     start, samples = recorded[0]
     assert start == 5.0
