@@ -86,17 +86,6 @@ def _pose_from_msg(msg) -> Pose:
     return Pose.of([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
 
 
-def _palm_from_msg(msg: ObjectPoses) -> Pose | None:
-    """The palm's pose in an ObjectPoses message; None if it has none or an invalid one."""
-    for object_id, pose in zip(msg.object_ids, msg.poses):
-        if object_id == ObjectPoses.PALM_ID:
-            try:
-                return _pose_from_msg(pose)
-            except ValueError:
-                return None
-    return None
-
-
 def _poses_from_msg(msg: ObjectPoses) -> dict[str, Pose]:
     """{id: pose} of an ObjectPoses message, leaving out invalid poses."""
     poses = {}
@@ -296,14 +285,15 @@ class NodeClient:
         plus settle).
         """
         arrival = []
-        checked = [self._palm_command_time]     # the newest stamp looked at
+        checked = self._palm_command_time       # the newest stamp looked at
 
         def arrived() -> bool:
+            nonlocal checked
             with self._lock:
-                new = [(stamp, msg) for stamp, msg in self._recent if stamp > checked[0]]
+                new = [(stamp, msg) for stamp, msg in self._recent if stamp > checked]
             for stamp, msg in new:
-                checked[0] = stamp
-                palm = _palm_from_msg(msg)
+                checked = stamp
+                palm = _poses_from_msg(msg).get(ObjectPoses.PALM_ID)
                 if palm is None:
                     continue
                 distance, turn = palm.offset_to(target)
