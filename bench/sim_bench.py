@@ -68,8 +68,8 @@ def main():
     parser.add_argument('--loop', action='store_true',
                         help='the lock-stepped loop of the experiments (three nodes)')
     parser.add_argument('--hold', action='store_true',
-                        help="with --loop: the loop as the demos' holds run it, lockstep "
-                        'off and /clock every 0.1 s')
+                        help="with --loop: the loop as the demos' holds run it, free of "
+                        'lockstep (free_run_until_s), /clock every free_run_clock_period_s')
     arguments = parser.parse_args()
     timestep = 0.002
     parameters = {'use_sim_time': True, 'real_time_factor': 0.0, 'lockstep': False,
@@ -80,9 +80,8 @@ def main():
     with own_domain(), tempfile.TemporaryDirectory() as folder:
         params_file = pathlib.Path(folder) / 'params.yaml'
         overrides = {'/**': {'ros__parameters': parameters}}
-        if arguments.hold:
-            overrides['hand_sim'] = {'ros__parameters': {'lockstep': False,
-                                                         'clock_period_s': 0.1}}
+        if arguments.hold:     # free for longer than any window measures
+            overrides['hand_sim'] = {'ros__parameters': {'free_run_until_s': 1e9}}
         params_file.write_text(yaml.safe_dump(overrides))
         nodes = {}
         if arguments.loop:
