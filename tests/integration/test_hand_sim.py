@@ -256,6 +256,27 @@ def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
     assert 'lockstep: no command' not in process.log_text()
 
 
+
+def test_paused_holds_the_simulation_until_resumed(hand_sim, ros_node):
+    """paused stops physics, /clock and the streams; resumed, the sim time goes on from there."""
+    samples, clocks = [], []
+    ros_node.create_subscription(JointState, '/joint_states', lambda m: samples.append(
+        _seconds(m.header.stamp)), qos_profile_sensor_data)
+    ros_node.create_subscription(Clock, '/clock', lambda m: clocks.append(_seconds(m.clock)),
+                                 10)
+    assert wait_until(lambda: len(samples) >= 3, timeout=20.0)
+    assert_parameter_cases(ros_node, 'hand_sim', [('paused', True, True, '')])
+    time.sleep(0.5)                     # the period under way ends, its messages arrive
+    held, held_clocks = list(samples), list(clocks)
+    time.sleep(1.0)
+    assert samples == held and clocks == held_clocks
+    assert_parameter_cases(ros_node, 'hand_sim', [('paused', False, True, '')])
+    assert wait_until(lambda: len(samples) >= len(held) + 5, timeout=20.0)
+    # No sim time skipped or repeated across the pause: the next sample is one period on.
+    assert abs(samples[len(held)] - held[-1] - PERIOD) < 1e-9, samples[len(held) - 2:]
+    assert hand_sim.wait_for_log('paused', timeout=5.0) and \
+        hand_sim.wait_for_log('resumed', timeout=5.0)
+
 PARAMETER_CASES = [
     ('real_time_factor', 5.0, True, ''),
     ('position_error_m', [0.001, 0.002, 0.0], True, ''),

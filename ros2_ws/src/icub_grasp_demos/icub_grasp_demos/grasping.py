@@ -7,6 +7,7 @@ where the fingertips touch; lift; hold while sampling the object relative to the
 palm; judge by the paper's three criteria; open; retreat.
 """
 
+import contextlib
 from dataclasses import dataclass
 import time
 
@@ -174,7 +175,8 @@ class Grasper:
             return Plan(cached.preset, cached.result, 0.0, True)
         goal = goal_from_preset(preset, seed=self.settings.plan_seed)
         start = time.monotonic()
-        result = self.client.plan(goal, self.settings.plan_timeout)
+        with self._simulator_paused():
+            result = self.client.plan(goal, self.settings.plan_timeout)
         wall = time.monotonic() - start
         # An infeasible or timed-out plan is the planner's best candidate: run it and let
         # the grasp be judged.
@@ -192,6 +194,21 @@ class Grasper:
         plan = Plan(preset, result, wall, bool(result.from_cache))
         self._plans[preset.name] = plan
         return plan
+
+    @contextlib.contextmanager
+    def _simulator_paused(self):
+        """hand_sim holds still (its paused parameter), with the hand open, meanwhile.
+
+        Idle, the lock-stepped loop would otherwise run as fast as it can, on the cores
+        the planner needs; nothing acts on the scene meanwhile. The hand opens first: in
+        its sensing phases the controller takes a stopped clock for a fault.
+        """
+        self.finish()
+        self.client.set_parameters('hand_sim', {'paused': True})
+        try:
+            yield
+        finally:
+            self.client.set_parameters('hand_sim', {'paused': False})
 
     def palm(self) -> Pose:
         """The palm pose last commanded; the initial one after a new scene."""

@@ -21,6 +21,7 @@ class FakeGraph:
     def __init__(self, grasp_reach=0.02, drop_on_carry=False, lockstep=True, late=0.0):
         self.lockstep = lockstep
         self.free_until = 0.0       # hand_sim's free_run_until_s
+        self.paused = False         # hand_sim's paused
         self.late = late            # s of sim time the client reacts late to a hold's end
         self.grasped_at = None
         self.palm_command = None
@@ -49,7 +50,11 @@ class FakeGraph:
         return {name: values[name] for name in names}
 
     def set_parameters(self, node, values):
-        assert node == 'hand_sim' and set(values) == {'free_run_until_s'}
+        assert node == 'hand_sim' and len(values) == 1
+        if 'paused' in values:
+            self.paused = values['paused']
+            self.calls.append('paused' if self.paused else 'resumed')
+            return
         self.free_until = values['free_run_until_s']
         self.calls.append('free run' if self.free_until > self.time else 'lockstep')
 
@@ -59,6 +64,7 @@ class FakeGraph:
     def _controller_acts(self):
         # The open, touch and grasp act on every period's contacts: only in lockstep.
         assert not self.lockstep or self.time >= self.free_until, 'hand_sim runs free'
+        assert not self.paused, 'hand_sim is paused'
 
     def set_scene(self, objects):
         self.calls.append('set_scene')
@@ -68,6 +74,7 @@ class FakeGraph:
         self.held, self.palm_command = None, None
 
     def sleep(self, duration, wall_timeout=60.0):
+        assert not self.paused, 'hand_sim is paused: sim time stands still'
         for _ in range(max(1, round(duration / 0.02))):     # a sample per control period
             self.time += 0.02
             if self.recording is not None:
@@ -94,6 +101,7 @@ class FakeGraph:
             self.poses[name] = pose.compose(relation)
 
     def plan(self, goal, timeout):
+        self.calls.append('plan')
         result = PlanGrasp.Result(error_code=PlanGrasp.Result.SUCCESS, piope_coverage=1.0,
                                   planning_time=1.5, finger_names=list(FINGERS))
         result.trajectory.points = [JointTrajectoryPoint(positions=[0.0] * 8)]
@@ -249,3 +257,20 @@ def test_a_simulator_not_in_lockstep_is_left_so(tmp_path):
     graph = FakeGraph(lockstep=False)
     assert play(graph, parse_args(['--results', str(tmp_path), '--blocks', '2'])) == 0
     assert _pace_and_grasp_calls(graph) == 3 * ['holds', 'start_open']
+
+
+def test_plans_are_made_with_the_simulator_paused_and_the_hand_open():
+    graph = FakeGraph()
+    grasper = Grasper(graph, GraspSettings(hold_time=0.1))
+    block = preset('hanoi_1')
+    true_pose = Pose.of([0.0, 0.13, block.height / 2])
+    grasper.new_scene([scene_object('hanoi_1', block, true_pose)])
+    assert grasper.grasp(block, 'hanoi_1', true_pose, grasper.plan(block),
+                         measure=False).judgement.success
+    graph.calls.clear()
+    grasper.plan(preset('hanoi_2'))       # a new plan while the hand still holds
+    assert [c for c in graph.calls if not c.startswith('palm')] == [
+        'lockstep', 'start_open', 'wait_open opening', 'paused', 'plan', 'resumed']
+    graph.calls.clear()
+    grasper.plan(preset('hanoi_2'))       # the client's cache: no call at all
+    assert graph.calls == [] and not graph.paused

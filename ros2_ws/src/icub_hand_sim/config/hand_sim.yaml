@@ -6,6 +6,7 @@ hand_sim:
     clock_period_s: 0.0             # s (sim) between /clock messages; 0 = every physics step
     free_run_until_s: 0.0           # s (sim): free of lockstep until then; 0 = not free
     free_run_clock_period_s: 0.1    # s (sim) between /clock messages while free
+    paused: false                   # hold the simulation (no physics, /clock, sensors)
     position_error_m: [0.0, 0.0, 0.0]   # m, uniform e_p half-widths added to base commands
     base_linear_speed: 0.1          # m/s, stand-in arm
     base_angular_speed: 1.0         # rad/s

@@ -50,6 +50,8 @@ PARAMETERS = {
                          'clock_period_s apply again from then on (0 = not free)', True),
     'free_run_clock_period_s': (0.1, 's of sim time between /clock messages while free of '
                                 'lockstep (free_run_until_s)', True),
+    'paused': (False, 'hold the simulation at the end of its current control period: no '
+               'physics, /clock or sensor messages until false again', True),
     'position_error_m': ([0.0, 0.0, 0.0], 'm, half-widths (x, y, z) of the uniform error '
                          'added to every base pose command (e_p)', True),
     'base_linear_speed': (0.1, 'm/s, speed limit of the stand-in arm', True),
@@ -156,6 +158,9 @@ class HandSimNode(Node):
         self._stop = threading.Event()
         self._command_arrived = threading.Event()
         self._live = {name: values[name] for name, spec in PARAMETERS.items() if spec[2]}
+        self._running = threading.Event()       # cleared while paused
+        if not values['paused']:
+            self._running.set()
 
         self._clock_pub = self.create_publisher(Clock, '/clock', 10)
         self._joint_pub = self.create_publisher(JointState, '/joint_states',
@@ -201,7 +206,13 @@ class HandSimNode(Node):
                                        self.sim.config.control_period)
         if reason:
             return SetParametersResult(successful=False, reason=reason)
+        if live['paused'] != self._live['paused']:
+            self.get_logger().info('paused' if live['paused'] else 'resumed')
         self._live = live
+        if live['paused']:
+            self._running.clear()
+        else:
+            self._running.set()
         with self._lock:
             self.sim.config = dataclasses.replace(
                 self.sim.config, position_error=tuple(self._live['position_error_m']),
@@ -308,6 +319,10 @@ class HandSimNode(Node):
     def _run(self) -> None:
         next_wall = time.monotonic()
         while not self._stop.is_set():
+            if not self._running.is_set():
+                self._running.wait(0.1)             # paused; checks _stop every 0.1 s
+                next_wall = time.monotonic()
+                continue
             if not self._running_free():
                 self._wait_for_command()
             free = self._running_free()
