@@ -184,12 +184,18 @@ def test_a_game_of_four_blocks_moves_the_tower(tmp_path, capsys):
     assert (tmp_path / 'report.md').read_text().startswith('# Towers of Hanoi: 15/15')
 
 
-def test_the_hand_opens_while_the_next_scene_is_set_and_before_the_descent():
-    graph = FakeGraph()
-    grasper = Grasper(graph, GraspSettings(hold_time=0.1))
+def _grasper_with_one_block(graph, hold_time):
+    """A Grasper on graph, and hanoi_1 set alone on the table: (grasper, preset, true pose)."""
+    grasper = Grasper(graph, GraspSettings(hold_time=hold_time))
     block = preset('hanoi_1')
     true_pose = Pose.of([0.0, 0.13, block.height / 2])
     grasper.new_scene([scene_object('hanoi_1', block, true_pose)])
+    return grasper, block, true_pose
+
+
+def test_the_hand_opens_while_the_next_scene_is_set_and_before_the_descent():
+    graph = FakeGraph()
+    grasper, block, true_pose = _grasper_with_one_block(graph, 0.1)
     plan = grasper.plan(block)
     assert grasper.grasp(block, 'hanoi_1', true_pose, plan, measure=False).judgement.success
     graph.calls.clear()
@@ -237,10 +243,7 @@ def test_the_simulator_runs_free_only_while_the_controller_holds(tmp_path):
 
 def test_a_hold_runs_free_for_its_own_length_only(tmp_path):
     graph = FakeGraph(late=0.5)
-    grasper = Grasper(graph, GraspSettings(hold_time=1.0))
-    block = preset('hanoi_1')
-    true_pose = Pose.of([0.0, 0.13, block.height / 2])
-    grasper.new_scene([scene_object('hanoi_1', block, true_pose)])
+    grasper, block, true_pose = _grasper_with_one_block(graph, 1.0)
     start = graph.time
     outcome = grasper.grasp(block, 'hanoi_1', true_pose, grasper.plan(block), measure=False)
     assert outcome.judgement.success
@@ -261,10 +264,7 @@ def test_a_simulator_not_in_lockstep_is_left_so(tmp_path):
 
 def test_plans_are_made_with_the_simulator_paused_and_the_hand_open():
     graph = FakeGraph()
-    grasper = Grasper(graph, GraspSettings(hold_time=0.1))
-    block = preset('hanoi_1')
-    true_pose = Pose.of([0.0, 0.13, block.height / 2])
-    grasper.new_scene([scene_object('hanoi_1', block, true_pose)])
+    grasper, block, true_pose = _grasper_with_one_block(graph, 0.1)
     assert grasper.grasp(block, 'hanoi_1', true_pose, grasper.plan(block),
                          measure=False).judgement.success
     graph.calls.clear()
