@@ -149,21 +149,25 @@ class Grasper:
         self.client = client
         self.settings = settings
         self.hand = load_hand()
-        arm = client.parameters('hand_sim', (
+        sim = client.parameters('hand_sim', (
             'base_linear_speed', 'base_angular_speed', 'base_linear_acceleration',
             'base_angular_acceleration', 'position_error_m', 'initial_base_position',
-            'initial_base_orientation', 'lockstep'))
-        self.arm_speed = float(arm['base_linear_speed'])              # m/s
-        self.arm_turn_speed = float(arm['base_angular_speed'])        # rad/s
-        self.arm_acceleration = float(arm['base_linear_acceleration'])      # m/s^2
-        self.arm_turn_acceleration = float(arm['base_angular_acceleration'])  # rad/s^2
-        self.arm_error = float(max(arm['position_error_m']))          # m, largest e_p
-        self.initial_palm = Pose.of(arm['initial_base_position'],
-                                    arm['initial_base_orientation'])
+            'initial_base_orientation', 'lockstep', 'paused', 'free_run_until_s'))
+        self.arm_speed = float(sim['base_linear_speed'])              # m/s
+        self.arm_turn_speed = float(sim['base_angular_speed'])        # rad/s
+        self.arm_acceleration = float(sim['base_linear_acceleration'])      # m/s^2
+        self.arm_turn_acceleration = float(sim['base_angular_acceleration'])  # rad/s^2
+        self.arm_error = float(max(sim['position_error_m']))          # m, largest e_p
+        self.initial_palm = Pose.of(sim['initial_base_position'],
+                                    sim['initial_base_orientation'])
         # The jobs' hand_sim waits for every command (lockstep) while the controller acts;
         # while it holds, hand_sim runs free up to a sim time set here (_run_free).
-        self._lockstep = bool(arm['lockstep'])
+        self._lockstep = bool(sim['lockstep'])
         self._free_until = 0.0          # sim s: the end of the free run last set
+        # A client stopped while it planned or held leaves hand_sim paused or running
+        # free: this one starts it running, in its lockstep.
+        if sim['paused'] or sim['free_run_until_s'] > client.now():
+            client.set_parameters('hand_sim', {'paused': False, 'free_run_until_s': 0.0})
         self._plans: dict[str, Plan] = {}
         self._grasping = False          # the controller holds (or stopped) a grasp: open first
         self._opening = None            # the open signal's pending answer (NodeClient.start_open)

@@ -18,10 +18,11 @@ FINGERS = ('thumb', 'index', 'middle')
 class FakeGraph:
     """Blocks that stay where they are put, ride in a closed hand and fall when it opens."""
 
-    def __init__(self, grasp_reach=0.02, drop_on_carry=False, lockstep=True, late=0.0):
+    def __init__(self, grasp_reach=0.02, drop_on_carry=False, lockstep=True, late=0.0,
+                 paused=False, free_until=0.0):
         self.lockstep = lockstep
-        self.free_until = 0.0       # hand_sim's free_run_until_s
-        self.paused = False         # hand_sim's paused
+        self.free_until = free_until    # hand_sim's free_run_until_s
+        self.paused = paused            # hand_sim's paused
         self.late = late            # s of sim time the client reacts late to a hold's end
         self.grasped_at = None
         self.palm_command = None
@@ -46,17 +47,18 @@ class FakeGraph:
         values = {'base_linear_speed': 0.2, 'base_linear_acceleration': 1.0,
                   'base_angular_acceleration': 5.0, 'position_error_m': [0.0, 0.0, 0.0],
                   'initial_base_position': [0.0, 0.0, 0.15], 'base_angular_speed': 1.0,
-                  'initial_base_orientation': [1.0, 0.0, 0.0, 0.0], 'lockstep': self.lockstep}
+                  'initial_base_orientation': [1.0, 0.0, 0.0, 0.0], 'lockstep': self.lockstep,
+                  'paused': self.paused, 'free_run_until_s': self.free_until}
         return {name: values[name] for name in names}
 
     def set_parameters(self, node, values):
-        assert node == 'hand_sim' and len(values) == 1
+        assert node == 'hand_sim' and set(values) <= {'paused', 'free_run_until_s'}
         if 'paused' in values:
             self.paused = values['paused']
             self.calls.append('paused' if self.paused else 'resumed')
-            return
-        self.free_until = values['free_run_until_s']
-        self.calls.append('free run' if self.free_until > self.time else 'lockstep')
+        if 'free_run_until_s' in values:
+            self.free_until = values['free_run_until_s']
+            self.calls.append('free run' if self.free_until > self.time else 'lockstep')
 
     def now(self):
         return self.time
@@ -274,3 +276,14 @@ def test_plans_are_made_with_the_simulator_paused_and_the_hand_open():
     graph.calls.clear()
     grasper.plan(preset('hanoi_2'))       # the client's cache: no call at all
     assert graph.calls == [] and not graph.paused
+
+
+def test_a_simulator_left_paused_or_running_free_by_a_stopped_client_runs_again():
+    for graph in (FakeGraph(paused=True), FakeGraph(free_until=600.0)):
+        _grasper_with_one_block(graph, 0.1)
+        assert not graph.paused and graph.free_until == 0.0
+        assert graph.calls[:2] == ['resumed', 'lockstep']
+    graph = FakeGraph()
+    _grasper_with_one_block(graph, 0.1)
+    assert graph.calls == ['set_scene']       # nothing left over: no parameter call
+
