@@ -226,15 +226,21 @@ def test_lockstep_advances_one_period_per_command(launch, ros_node):
     assert 'lockstep: no command' not in process.log_text()
 
 
+def _collect_sim_times(ros_node) -> tuple[list, list]:
+    """Lists that fill, as they arrive, with the sim times of /joint_states and /clock."""
+    samples, clocks = [], []
+    ros_node.create_subscription(JointState, '/joint_states', lambda m: samples.append(
+        _seconds(m.header.stamp)), qos_profile_sensor_data)
+    ros_node.create_subscription(Clock, '/clock', lambda m: clocks.append(_seconds(m.clock)),
+                                 10)
+    return samples, clocks
+
+
 def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
     """free_run_until_s lets a lock-stepped simulator run without commands up to that time."""
     process = _start(launch, ros_node, lockstep=True, lockstep_timeout_s=20.0,
                      real_time_factor=0.0, clock_period_s=PERIOD)
-    clocks, samples = [], []
-    ros_node.create_subscription(Clock, '/clock', lambda m: clocks.append(_seconds(m.clock)),
-                                 10)
-    ros_node.create_subscription(JointState, '/joint_states', lambda m: samples.append(
-        _seconds(m.header.stamp)), qos_profile_sensor_data)
+    samples, clocks = _collect_sim_times(ros_node)
     ros_node.create_publisher(Float64MultiArray, '/hand/position_commands', 10)  # silent
 
     def stopped() -> bool:
@@ -256,14 +262,9 @@ def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
     assert 'lockstep: no command' not in process.log_text()
 
 
-
 def test_paused_holds_the_simulation_until_resumed(hand_sim, ros_node):
     """paused stops physics, /clock and the streams; resumed, the sim time goes on from there."""
-    samples, clocks = [], []
-    ros_node.create_subscription(JointState, '/joint_states', lambda m: samples.append(
-        _seconds(m.header.stamp)), qos_profile_sensor_data)
-    ros_node.create_subscription(Clock, '/clock', lambda m: clocks.append(_seconds(m.clock)),
-                                 10)
+    samples, clocks = _collect_sim_times(ros_node)
     assert wait_until(lambda: len(samples) >= 3, timeout=20.0)
     assert_parameter_cases(ros_node, 'hand_sim', [('paused', True, True, '')])
     time.sleep(0.5)                     # the period under way ends, its messages arrive
@@ -276,6 +277,7 @@ def test_paused_holds_the_simulation_until_resumed(hand_sim, ros_node):
     assert abs(samples[len(held)] - held[-1] - PERIOD) < 1e-9, samples[len(held) - 2:]
     assert hand_sim.wait_for_log('paused', timeout=5.0) and \
         hand_sim.wait_for_log('resumed', timeout=5.0)
+
 
 PARAMETER_CASES = [
     ('real_time_factor', 5.0, True, ''),
