@@ -241,6 +241,8 @@ def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
     process = _start(launch, ros_node, lockstep=True, lockstep_timeout_s=20.0,
                      real_time_factor=0.0, clock_period_s=PERIOD)
     samples, clocks = _collect_sim_times(ros_node)
+    # Free until a command publisher is matched; its first samples must reach the test first.
+    assert wait_until(lambda: len(samples) >= 3, timeout=10.0)
     ros_node.create_publisher(Float64MultiArray, '/hand/position_commands', 10)  # silent
 
     def stopped() -> bool:
