@@ -15,7 +15,9 @@ grasp_controller:
     force_window: 0.2              # s: the force feedback is max(g_sa) over this window
     force_tolerance: 10.0          # 8-bit: shortfall g_d - g_sa that counts as settled
     force_settle_time: 0.2         # s: every finger settled this long -> HOLD
-    grasp_timeout: 3.0             # s: longest GRASP phase
+    grasp_timeout: 3.0             # s: longest GRASP phase; then HOLD if every finger is in
+                                   # contact at desired_force_min or more (the thumb: times
+                                   # thumb_force_ratio), else fail
     lost_debounce: 0.3             # s: in HOLD, no finger in contact this long -> object lost
     lost_force: 5.0                # 8-bit: a force feedback this high still counts as held
     contacts_timeout: 0.18         # s (node clock): longest gap between /hand/contacts

@@ -61,7 +61,9 @@ _SCALARS = {
     'force_window': (0.2, 'window of the force feedback max(g_sa), s'),
     'force_tolerance': (10.0, 'shortfall g_d - g_sa that counts as settled, 8-bit tactile units'),
     'force_settle_time': (0.2, 'time every finger must stay settled for HOLD, s'),
-    'grasp_timeout': (3.0, 'longest GRASP phase before failing, s'),
+    'grasp_timeout': (3.0, 'longest GRASP phase, s; then HOLD if every finger is in contact '
+                      'at desired_force_min (thumb: times thumb_force_ratio) or more, else '
+                      'fail'),
     'lost_debounce': (0.3, 'time with no finger in contact that means object lost, s'),
     'lost_force': (5.0, 'force feedback that still counts as holding, 8-bit tactile units'),
     'contacts_timeout': (0.18, 'longest gap between /hand/contacts messages, s of node clock'),

@@ -8,7 +8,7 @@ cause and handed to on_transition.
 Phases (Phase): IDLE (nothing to do; open or never used), TOUCH (PLANNED: follow
 the trajectory, each finger freezing on its own contact; BASELINE: close_hand),
 GRASP (force PID along each finger's closing direction, eq. 22), HOLD (the
-settled set-points are kept), OPEN (remove forces, then return to the open
+set-points GRASP ended with are kept), OPEN (remove forces, then return to the open
 posture) and STOPPED (fingers hold still after a failure or a cancel; only open
 leaves it).
 """
@@ -89,7 +89,7 @@ class ControllerConfig:
     force_window: float = 0.2           # s, the force loop's feedback is max(g_sa) over it
     force_tolerance: float = 10.0       # 8-bit units, shortfall g_d - g_sa that counts as settled
     force_settle_time: float = 0.2      # s, all fingers settled this long -> HOLD
-    grasp_timeout: float = 3.0          # s, longest GRASP phase
+    grasp_timeout: float = 3.0          # s, longest GRASP phase (see _holding_at_timeout)
     lost_debounce: float = 0.3          # s, no finger in contact this long -> object lost
     lost_force: float = 5.0             # 8-bit units, a force this high still counts as held
     contacts_timeout: float = 0.18      # s (sim), longest gap between ContactStates
@@ -445,7 +445,7 @@ class GraspStateMachine:
                       for state in self._fingers.values())
         desired = float(np.clip(desired, cfg.desired_force_min, cfg.desired_force_max))
         for name, state in self._fingers.items():
-            state.desired_force = desired * (cfg.thumb_force_ratio if name == 'thumb' else 1.0)
+            state.desired_force = desired * self._force_ratio(name)
             state.pid = Pid(cfg.force_pid)
             parts.append(f'{name} g_d {state.desired_force:.1f}')
         self._grasp_start = t
@@ -498,8 +498,33 @@ class GraspStateMachine:
         else:
             self._settled_since = None
         if t - self._grasp_start > self.config.grasp_timeout:
+            forces = ', '.join(errors)
+            if self._holding_at_timeout(readings, filtered):
+                self._transition(t, Phase.HOLD, f'grasp time-out after '
+                                 f'{self.config.grasp_timeout:g} s with every finger in contact '
+                                 f'at its least g_d or more: holding (g_sa/g_d {forces})')
+                self._end_goal(True, self._success_message())
+                return
             self._fail(t, f'grasp time-out: forces not settled within '
-                          f'{self.config.grasp_timeout:g} s (g_sa/g_d ' + ', '.join(errors) + ')')
+                          f'{self.config.grasp_timeout:g} s (g_sa/g_d {forces})')
+
+    def _force_ratio(self, name: str) -> float:
+        """A finger's g_d over the fingers': thumb_force_ratio for the thumb, else 1."""
+        return self.config.thumb_force_ratio if name == 'thumb' else 1.0
+
+    def _holding_at_timeout(self, readings: dict, filtered: dict) -> bool:
+        """Whether every finger is in contact and presses with the least g_d it could get.
+
+        The least g_d is desired_force_min (times thumb_force_ratio for the thumb). In
+        MuJoCo a grasp whose forces swing about g_d (an object rocking between the pads)
+        holds as well as a settled one; it never stays settled for force_settle_time.
+        """
+        for name in self._fingers:
+            reading = readings.get(name)
+            least = self.config.desired_force_min * self._force_ratio(name)
+            if reading is None or not reading.in_contact or filtered[name] < least:
+                return False
+        return True
 
     def _object_lost(self, t: float, readings: dict) -> bool:
         """In HOLD: no finger in contact and no force above lost_force for lost_debounce."""

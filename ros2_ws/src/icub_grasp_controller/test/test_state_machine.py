@@ -294,6 +294,28 @@ def test_grasp_timeout_when_the_force_never_settles():
     assert contact <= HAND.motor(HAND.motor_names[distal]).upper
 
 
+@pytest.mark.parametrize('thumb_force, holds', [(45.0, True), (35.0, False)])
+def test_grasp_timeout_holds_when_every_finger_presses_at_its_least_g_d(thumb_force, holds):
+    # g_d 60 (thumb 120) and a slow PID far from its limit: never settled. The least g_d is
+    # desired_force_min 20, the thumb's 40.
+    gains = PidGains(kp=0.0, ki=0.01, kd=0.0, output_min=-0.3, output_max=1.0)
+    machine, transitions = make_machine(grasp_timeout=1.0, desired_force_min=20.0,
+                                        force_pid=gains)
+    plant = Plant(CONTACTS, stiffness=0.0,
+                  touch_force={'thumb': thumb_force, 'index': 30.0, 'middle': 30.0})
+    start_planned(machine, hardness=10.0)
+    run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase in (Phase.HOLD, Phase.STOPPED))
+    outcome = machine.take_outcome()
+    assert outcome.grasp_time == pytest.approx(1.0, abs=2 * DT)
+    if holds:
+        assert machine.phase is Phase.HOLD and outcome.success
+        hold = [c for s, g, c in causes(transitions) if g == 'HOLD'][0]
+        assert hold.startswith('grasp time-out after 1 s with every finger in contact'), hold
+    else:
+        assert machine.phase is Phase.STOPPED and not outcome.success
+        assert outcome.message.startswith('grasp time-out: forces not settled within 1 s')
+
+
 def test_open_removes_forces_then_returns_to_the_posture():
     machine, transitions = make_machine()
     plant = Plant(CONTACTS)
