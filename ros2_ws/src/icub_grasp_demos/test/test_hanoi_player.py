@@ -286,4 +286,3 @@ def test_a_simulator_left_paused_or_running_free_by_a_stopped_client_runs_again(
     graph = FakeGraph()
     _grasper_with_one_block(graph, 0.1)
     assert graph.calls == ['set_scene']       # nothing left over: no parameter call
-
