@@ -84,6 +84,31 @@ def test_a_recording_from_a_past_start_keeps_the_samples_taken_since(ros_node):
     assert [round(sample_stamp, 3) for sample_stamp, _, _ in samples] == [5.0, 5.02, 5.04, 5.06]
 
 
+def test_a_late_recording_keeps_its_window_after_more_than_2_s_of_samples(ros_node):
+    # A client that lagged took 3 s of samples at once before its recording began: the
+    # hold's first samples must still be there (a Hanoi move once judged a hold on none).
+    with _client_with_clock_at_5_s(ros_node, 'test_lagging_client') as (client, poses):
+        stamps = [5.0 + 0.02 * k for k in range(151)]
+        for seconds in stamps:
+            poses.publish(_poses(seconds))
+            time.sleep(0.002)
+        assert wait_until(lambda: client.object_poses() and client._object_stamp >= 8.0, 5.0)
+        start, samples = client.record_poses(0.1, start=5.0, wall_timeout=5.0)
+    assert start == 5.0
+    assert [round(sample_stamp, 3) for sample_stamp, _, _ in samples] == \
+        [5.0, 5.02, 5.04, 5.06, 5.08, 5.1]
+
+
+def test_a_recording_whose_first_samples_are_gone_is_an_error(ros_node):
+    with _client_with_clock_at_5_s(ros_node, 'test_lost_recording_client') as (client, poses):
+        for seconds in (30.0, 30.02):
+            poses.publish(_poses(seconds))
+            time.sleep(0.02)
+        assert wait_until(lambda: client.object_poses() and client._object_stamp >= 30.0, 5.0)
+        with pytest.raises(NodeError, match=r'the poses of 5.00-30.0\d s of sim time are lost'):
+            client.record_poses(1.0, start=5.0, wall_timeout=5.0)
+
+
 def test_joint_and_contact_reads_take_the_first_message_stamped_since_the_call(ros_node):
     clock = ros_node.create_publisher(Clock, '/clock', 10)
     joints = ros_node.create_publisher(JointState, '/joint_states', qos_profile_sensor_data)

@@ -28,10 +28,8 @@ from icub_grasp_demos.protocol import (CRITERIA, HoldRecord, judge_grasp, Judgem
                                        max_relative_displacement)
 
 
-# s of sim time that hand_sim runs free of lockstep beyond a hold's expected end
+# s of sim time that hand_sim runs free of lockstep beyond a hold's or move's expected end
 FREE_RUN_MARGIN = 0.2
-# s of sim time at most of a free run that ends at release() (the Hanoi carry and place)
-OPEN_FREE_RUN = 600.0
 
 
 @dataclass(frozen=True)
@@ -164,6 +162,7 @@ class Grasper:
         # while it holds, hand_sim runs free up to a sim time set here (_run_free).
         self._lockstep = bool(sim['lockstep'])
         self._free_until = 0.0          # sim s: the end of the free run last set
+        self._free_while_holding = False    # each palm move runs free until release()
         # A client stopped while it planned or held leaves hand_sim paused or running
         # free: this one starts it running, in its lockstep.
         if sim['paused'] or sim['free_run_until_s'] > client.now():
@@ -232,9 +231,13 @@ class Grasper:
         """Command the arm; wait for its travel time, its arrival, and its settle time.
 
         The arrival is seen in the ground truth (as iCub's checkMotionDone reports it).
-        Returns the sim time s the palm counts as settled from.
+        Returns the sim time s the palm counts as settled from. While the hand holds
+        after lift_and_hold(free_while_holding=True), the simulator runs free for the
+        move's travel and settle time.
         """
         duration = self.arm_travel_time(pose)
+        if self._free_while_holding:
+            self._run_free(duration + self.settings.settle_time)
         self.client.command_palm(pose)
         self.client.sleep(duration)
         return self.client.wait_palm_settled(
@@ -262,16 +265,16 @@ class Grasper:
                                   objects[object_id], preset.vertices)
 
     def lift_and_hold(self, object_id: str, rest_height: float, hold_time: float,
-                      on_phase=None, free_until_release: bool = False) -> HoldRecord:
+                      on_phase=None, free_while_holding: bool = False) -> HoldRecord:
         """Lift the palm, hold for hold_time s, sampling the object against the palm.
 
-        The simulator runs free meanwhile (see _run_free): for the lift and the hold,
-        or, with free_until_release, until release().
+        The simulator runs free meanwhile (see _run_free) for the lift and the hold,
+        and with free_while_holding also for every palm move after them until release().
         """
         lifted = self.client.palm_command.translated([0.0, 0.0, self.settings.lift_height])
-        self._run_free(None if free_until_release else
-                       self.arm_travel_time(lifted) + self.settings.settle_time + hold_time)
+        self._run_free(self.arm_travel_time(lifted) + self.settings.settle_time + hold_time)
         settled = self.move_palm(lifted)
+        self._free_while_holding = free_while_holding
         if on_phase:
             on_phase('lifted')
         # The hold is timed from the settled palm, however late this client gets to it.
@@ -292,11 +295,11 @@ class Grasper:
     def grasp(self, preset: ObjectPreset, object_id: str, estimated: Pose, plan: Plan | None,
               strategy: int = ExecuteGrasp.Goal.PLANNED, hold_time: float | None = None,
               measure: bool = True, on_phase=None,
-              free_until_release: bool = False) -> GraspOutcome:
+              free_while_holding: bool = False) -> GraspOutcome:
         """Approach the estimated pose, grasp, lift and hold; the hand keeps holding.
 
         on_phase(name), if given, is called at 'approached', 'grasped' and 'lifted';
-        free_until_release: see lift_and_hold.
+        free_while_holding: see lift_and_hold.
         """
         hold_time = self.settings.hold_time if hold_time is None else hold_time
         palm_grasp = grasp_palm_pose(preset, estimated)
@@ -315,7 +318,7 @@ class Grasper:
         if on_phase:
             on_phase('grasped')
         record = self.lift_and_hold(object_id, rest_height, hold_time, on_phase,
-                                    free_until_release)
+                                    free_while_holding)
         judgement = judge_grasp(
             record, object_size(preset), required_hold=hold_time * 0.98,
             required_rise=self.settings.required_rise_fraction * self.settings.lift_height,
@@ -348,8 +351,8 @@ class Grasper:
             self._opening = self.client.start_open()
             self._grasping = False
 
-    def _run_free(self, duration: float | None) -> None:
-        """Let a lock-stepped hand_sim run free for duration s of sim time (None: to release).
+    def _run_free(self, duration: float) -> None:
+        """Let a lock-stepped hand_sim run free for duration s of sim time (and the margin).
 
         Only while the controller holds: in HOLD (and STOPPED) it keeps the set-points as
         they settled, so waiting for each of its commands changes no physics. hand_sim
@@ -357,12 +360,14 @@ class Grasper:
         at the control rate meanwhile, and every /clock wakes the controller and
         evaluator), and goes back to lockstep by itself at the end: a client that reacts
         late to the end of a hold, on cores the free simulator keeps busy, no longer lets
-        it run on. The open, the touch and the grasp act on every period's contacts.
+        it run on. A free run has an end for the same reason: one that lasted from the
+        lift to the open signal let the simulator run more than 10 s of sim time ahead
+        of a starved client in a Hanoi game, which lost the hold's samples. The open,
+        the touch and the grasp act on every period's contacts.
         """
         if not self._lockstep:
             return
-        until = self.client.now() + (OPEN_FREE_RUN if duration is None
-                                     else duration + FREE_RUN_MARGIN)
+        until = self.client.now() + duration + FREE_RUN_MARGIN
         self.client.set_parameters('hand_sim', {'free_run_until_s': until})
         self._free_until = until
 
@@ -380,6 +385,7 @@ class Grasper:
     def release(self, retreat_height: float | None = None) -> None:
         """Open the hand (the controller's open signal), then move the palm up."""
         self._end_free_run()
+        self._free_while_holding = False
         self.client.open_hand()
         self._grasping = False
         if self.client.palm_command is not None:

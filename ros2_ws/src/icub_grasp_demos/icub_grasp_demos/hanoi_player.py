@@ -140,7 +140,7 @@ class HanoiGame:
         outcome = self.grasper.grasp(preset, block_id, estimated, plan,
                                      STRATEGIES[self.args.strategy], hold_time=self.args.hold,
                                      measure=False, on_phase=snapshot if snapshot_dir else None,
-                                     free_until_release=True)
+                                     free_while_holding=True)
         row = {'game': game, 'move': move.number, 'block': block_id,
                'source': move.source, 'target': move.target,
                'piope_mm': [plan.result.required_piope.x * 1e3,

@@ -9,6 +9,7 @@ bounded in wall time and raises NodeError with the reason when it runs out.
 
 import argparse
 from collections import deque
+import itertools
 import pathlib
 import sys
 import threading
@@ -39,8 +40,11 @@ _POLL_S = 0.005                 # wall s between checks of a wait
 _LONGEST_POLL_S = 0.1           # wall s: longest time between two checks of a wait
 _FASTEST_REAL_TIME_FACTOR = 50.0  # sim s per wall s the simulator can run at (alone: 28-39)
 _STAMP_TOLERANCE_S = 1e-6       # sim s: stamps are whole nanoseconds of float times
-POSE_HISTORY_DEPTH = 500        # samples (10 s at 50 Hz) of /sim/object_poses held untaken
-_RECENT_POSES = 100             # samples (2 s) taken, kept for a recording that starts late
+POSE_HISTORY_DEPTH = 1500       # samples (30 s at 50 Hz) of /sim/object_poses held untaken
+# Samples taken, kept for a recording that starts late: a client that took more than
+# this many since a hold's start can no longer record it (record_poses says so).
+_RECENT_POSES = POSE_HISTORY_DEPTH
+_RECORDING_START_GAP_S = 0.1    # sim s: a recording's first sample later than this is lost
 SCENE_CHANGE_S = 0.06           # sim s to wait after a scene change (3 control periods)
 NODE_NAMES = ('hand_sim', 'contact_evaluator', 'grasp_controller', 'planner')
 
@@ -289,9 +293,10 @@ class NodeClient:
 
         def arrived() -> bool:
             nonlocal checked
-            with self._lock:
-                new = [(stamp, msg) for stamp, msg in self._recent if stamp > checked]
-            for stamp, msg in new:
+            with self._lock:        # the samples newer than checked, from the newest back
+                new = list(itertools.takewhile(lambda sample: sample[0] > checked,
+                                               reversed(self._recent)))
+            for stamp, msg in reversed(new):
                 checked = stamp
                 palm = _poses_from_msg(msg).get(ObjectPoses.PALM_ID)
                 if palm is None:
@@ -320,7 +325,10 @@ class NodeClient:
         part of the hold) or after its end are left out. Recording ends with the
         first sample stamped at the end, not with the clock reaching it: /clock runs
         ahead of the poses of the same instant, so the last sample would otherwise be
-        missed whenever DDS delivers it late.
+        missed whenever DDS delivers it late. NodeError when the samples of the
+        recording's first _RECORDING_START_GAP_S are gone: the client fell so far behind
+        the simulator that they left its history (a hold judged on the rest would be
+        judged on part of it, or on nothing).
         """
         start = self.now() if start is None else start
         end = start + duration
@@ -335,6 +343,11 @@ class NodeClient:
         finally:
             with self._lock:
                 samples, self._recording = self._recording or [], None
+        first = samples[0][0] if samples else self._object_stamp
+        if first > start + _RECORDING_START_GAP_S:
+            raise NodeError(f'the poses of {start:.2f}-{first:.2f} s of sim time are lost: '
+                            'this client fell more than the '
+                            f'{_RECENT_POSES} samples it keeps behind the simulator')
         return start, samples
 
     # Readiness -------------------------------------------------------------------------

@@ -237,10 +237,17 @@ def _pace_and_grasp_calls(graph):
 def test_the_simulator_runs_free_only_while_the_controller_holds(tmp_path):
     graph = FakeGraph()
     assert play(graph, parse_args(['--results', str(tmp_path), '--blocks', '2'])) == 0
-    # Free once the controller holds, through the carry, in lockstep again before every
+    # Free once the controller holds: for the lift and the hold, then for each move of the
+    # carry (rise, travel, descent), each up to its own end; in lockstep again before every
     # open signal (FakeGraph asserts that the controller acts only in lockstep).
-    assert _pace_and_grasp_calls(graph) == 3 * ['holds', 'free run', 'lockstep', 'start_open']
+    assert _pace_and_grasp_calls(graph) == 3 * ['holds', *4 * ['free run'], 'lockstep',
+                                                'start_open']
     assert graph.free_until == 0.0
+    holding = False
+    for previous, call in zip(graph.calls, graph.calls[1:]):
+        holding = (holding or call == 'holds') and call != 'start_open'
+        if holding and call.startswith('palm'):
+            assert previous == 'free run', f'{call} sent without a free run of its own'
 
 
 def test_a_hold_runs_free_for_its_own_length_only(tmp_path):
