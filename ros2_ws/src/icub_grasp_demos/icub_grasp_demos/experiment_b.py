@@ -4,9 +4,12 @@ Per object and strategy: grasp with the object at offsets of an XY grid around
 its estimated position (a flood fill from the zero offset, or --full-grid),
 judge each by the three criteria, and map the grasped offsets. Writes
 experiment_b.json, piope_grid.csv and fig9_<object>.png into --results.
+With --combine it runs nothing: it writes experiment_b.json and the figures of
+earlier runs' results together (one run per strategy, say) into --results.
 """
 
 import argparse
+import json
 import pathlib
 import sys
 import time
@@ -19,7 +22,7 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
     scene_object
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
-from icub_grasp_demos.protocol import grasp_region, region_area
+from icub_grasp_demos.protocol import grasp_region, grasped_at_edge, region_area
 from icub_grasp_demos.report import plot_piope, write_csv, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
@@ -35,15 +38,19 @@ def parse_args(argv):
     parser.add_argument('--strategies', nargs='+', default=list(STRATEGIES),
                         choices=list(STRATEGIES))
     parser.add_argument('--step', type=float, default=0.001, help='grid spacing, m')
-    parser.add_argument('--extent', type=float, default=3.5,
+    parser.add_argument('--extent', type=float, default=4.5,
                         help='grid half-widths as a multiple of the required PIOPE (the '
-                        "planned cube's region reaches 3 times its PIOPE along x)")
+                        "planned cube's region reaches 3.7 times its PIOPE along x, the "
+                        "octagon's 4 times); a region that reaches the edge is reported")
     parser.add_argument('--full-grid', action='store_true',
                         help='test every grid point, not only the connected region')
     parser.add_argument('--hold', type=float, default=2.0, help='hold time, s of sim time')
     parser.add_argument('--hardness', type=float, default=0.0,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
     parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
+    parser.add_argument('--combine', nargs='+', type=pathlib.Path, metavar='FOLDER',
+                        help='run nothing: report the results of earlier runs (their '
+                        'experiment_b.json, e.g. one run per strategy) together')
     return parser.parse_args(argv)
 
 
@@ -69,6 +76,75 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, r
     return grasp_region(is_grasped, args.step, extent, args.full_grid)
 
 
+def object_report(folder: pathlib.Path, name: str, required_piope, step: float,
+                  grasped: dict, tested: dict, at_edge: dict) -> dict:
+    """One object's entry of experiment_b.json, and its Fig. 9 in folder.
+
+    grasped: {strategy: [(i, j) grid cells grasped]}; tested: {strategy: cells tested};
+    at_edge: {strategy: whether the region reached the grid's edge}.
+    """
+    regions = {s: dict.fromkeys(map(tuple, cells), True) for s, cells in grasped.items()}
+    areas = {s: region_area(r, step) * 1e6 for s, r in regions.items()}
+    ratio = (areas['planned'] / areas['baseline']
+             if areas.get('baseline') and 'planned' in areas else None)
+    figure = plot_piope(folder / f'fig9_{name}.png', regions, step, required_piope,
+                        f'actual PIOPE, {name}')
+    ratio_text = 'n/a' if ratio is None else f'{ratio:.2f}'
+    print(f'[experiment_b] {name}: areas ' + ', '.join(
+        f'{s} {a:.0f} mm^2' for s, a in areas.items()) + f', ratio {ratio_text}', flush=True)
+    return {
+        'required_piope_mm': (np.asarray(required_piope) * 1e3).tolist(),
+        'required_area_mm2': float(4 * required_piope[0] * required_piope[1] * 1e6),
+        'areas_mm2': areas, 'planned_to_baseline_ratio': ratio, 'tested': tested,
+        'reached_grid_edge': at_edge,
+        'grasped_offsets_mm': {s: [[i * step * 1e3, j * step * 1e3] for i, j in cells]
+                               for s, cells in grasped.items()},
+        'figure': figure.name}
+
+
+def combine(args) -> int:
+    """Report the experiment_b.json of earlier runs together; 2 on unusable input."""
+    merged, sources = {}, []
+    first = None                        # (step mm, hold s) of the first run
+    for folder in args.combine:
+        path = folder / 'experiment_b.json'
+        try:
+            data = json.loads(path.read_text())
+            settings = (data['step_mm'], data['hold_s'])
+            if first not in (None, settings):
+                raise ValueError(f'step {settings[0]} mm and hold {settings[1]} s differ from '
+                                 f'the first run ({first[0]} mm, {first[1]} s)')
+            first = settings
+            for name, entry in data['objects'].items():
+                target = merged.setdefault(name, {
+                    'required_piope_mm': entry['required_piope_mm'], 'grasped': {},
+                    'tested': {}, 'at_edge': {}})
+                for strategy, offsets in entry['grasped_offsets_mm'].items():
+                    if strategy in target['grasped']:
+                        raise ValueError(f'{name} {strategy} is in more than one run')
+                    target['grasped'][strategy] = [
+                        (round(x / settings[0]), round(y / settings[0])) for x, y in offsets]
+                    target['tested'][strategy] = entry['tested'][strategy]
+                    target['at_edge'][strategy] = entry.get('reached_grid_edge', {}).get(
+                        strategy)
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            reason = f'no {error} in it' if isinstance(error, KeyError) else error
+            print(f'[experiment_b] cannot combine {path}: {reason}', file=sys.stderr)
+            return 2
+        sources.append(str(path))
+    step_mm, hold = first
+    args.results.mkdir(parents=True, exist_ok=True)
+    results = {name: object_report(args.results, name,
+                                   np.asarray(m['required_piope_mm']) * 1e-3, step_mm * 1e-3,
+                                   m['grasped'], m['tested'], m['at_edge'])
+               for name, m in merged.items()}
+    write_json(args.results / 'experiment_b.json',
+               {'objects': results, 'step_mm': step_mm, 'hold_s': hold,
+                'combined_from': sources})
+    print(f'[experiment_b] report: {args.results / "experiment_b.json"}')
+    return 0
+
+
 def run_grid(client: NodeClient, args) -> int:
     """Map the actual PIOPE of every object and strategy; 1 on a node failure."""
     start = time.monotonic()
@@ -84,24 +160,16 @@ def run_grid(client: NodeClient, args) -> int:
         regions = {strategy: map_region(grasper, preset, true_pose, plan, strategy, args,
                                         rows, start)
                    for strategy in args.strategies}
-        areas = {s: region_area(r, args.step) * 1e6 for s, r in regions.items()}
-        ratio = (areas['planned'] / areas['baseline']
-                 if areas.get('baseline') and 'planned' in areas else None)
-        figure = plot_piope(args.results / f'fig9_{name}.png', regions, args.step,
-                            preset.required_piope, f'actual PIOPE, {name}')
-        results[name] = {
-            'required_piope_mm': (np.asarray(preset.required_piope) * 1e3).tolist(),
-            'required_area_mm2': float(4 * preset.required_piope[0] * preset.required_piope[1]
-                                       * 1e6),
-            'areas_mm2': areas, 'planned_to_baseline_ratio': ratio,
-            'tested': {s: len(r) for s, r in regions.items()},
-            'grasped_offsets_mm': {s: [[i * args.step * 1e3, j * args.step * 1e3]
-                                       for (i, j), ok in r.items() if ok]
-                                   for s, r in regions.items()},
-            'figure': figure.name}
-        ratio_text = 'n/a' if ratio is None else f'{ratio:.2f}'
-        print(f'[experiment_b] {name}: areas ' + ', '.join(
-            f'{s} {a:.0f} mm^2' for s, a in areas.items()) + f', ratio {ratio_text}', flush=True)
+        extent = np.asarray(preset.required_piope[:2]) * args.extent
+        at_edge = {s: grasped_at_edge(r, args.step, extent) for s, r in regions.items()}
+        for strategy in (s for s, edge in at_edge.items() if edge):
+            print(f'[experiment_b] warning: the {strategy} region of {name} reaches the '
+                  f'grid edge (+-{extent[0] * 1e3:.1f}, +-{extent[1] * 1e3:.1f} mm): its '
+                  'area is a lower bound; raise --extent', flush=True)
+        results[name] = object_report(
+            args.results, name, preset.required_piope, args.step,
+            {s: [k for k, ok in r.items() if ok] for s, r in regions.items()},
+            {s: len(r) for s, r in regions.items()}, at_edge)
     grasper.finish()
     wall = time.monotonic() - start
     write_csv(args.results / 'piope_grid.csv', rows)
@@ -116,5 +184,7 @@ def run_grid(client: NodeClient, args) -> int:
 def main(argv=None):
     """Console script."""
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    if args.combine:
+        sys.exit(combine(args))
 
     sys.exit(run(lambda client: run_grid(client, args), 'experiment_b'))

@@ -137,12 +137,16 @@ def mean_point_distance(points_a, points_b) -> float:
     return float(np.mean(np.linalg.norm(a - b, axis=1)))
 
 
-def grid_offsets(extent, step: float) -> np.ndarray:
-    """Every XY offset (N, 2) m of a grid with spacing step m within +-extent (2,) m."""
-    extent = np.asarray(extent, dtype=float)
+def _grid_limits(extent, step: float) -> np.ndarray:
+    """The largest grid index (2,) along x and y within +-extent (2,) m at spacing step m."""
     if not step > 0.0:
         raise ValueError(f'step must be positive, got {step}')
-    counts = np.floor(extent / step + 1e-9).astype(int)
+    return np.floor(np.asarray(extent, dtype=float) / step + 1e-9).astype(int)
+
+
+def grid_offsets(extent, step: float) -> np.ndarray:
+    """Every XY offset (N, 2) m of a grid with spacing step m within +-extent (2,) m."""
+    counts = _grid_limits(extent, step)
     xs = np.arange(-counts[0], counts[0] + 1) * step
     ys = np.arange(-counts[1], counts[1] + 1) * step
     return np.array([(x, y) for x in xs for y in ys])
@@ -155,10 +159,7 @@ def grasp_region(is_grasped: Callable[[np.ndarray], bool], step: float, extent,
     Unless full_grid, a flood fill from the zero offset (4-neighbours) tests only
     the connected region of successes and its border, within +-extent (2,) m.
     """
-    extent = np.asarray(extent, dtype=float)
-    if not step > 0.0:
-        raise ValueError(f'step must be positive, got {step}')
-    limit = np.floor(extent / step + 1e-9).astype(int)
+    limit = _grid_limits(extent, step)
     results: dict[tuple[int, int], bool] = {}
     if full_grid:
         for x, y in grid_offsets(extent, step):
@@ -175,6 +176,13 @@ def grasp_region(is_grasped: Callable[[np.ndarray], bool], step: float, extent,
             i, j = key
             queue.extend([(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)])
     return results
+
+
+def grasped_at_edge(results: dict[tuple[int, int], bool], step: float, extent) -> bool:
+    """Whether a grasped cell lies on the grid's edge: the region may reach beyond it."""
+    limit = _grid_limits(extent, step)
+    return any(grasped and (abs(i) >= limit[0] or abs(j) >= limit[1])
+               for (i, j), grasped in results.items())
 
 
 def region_area(results: dict[tuple[int, int], bool], step: float) -> float:

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from icub_grasp_demos.poses import object_in_palm, Pose, PALM_DOWN
-from icub_grasp_demos.protocol import (experiment_a_trials, grasp_region, grid_offsets,
+from icub_grasp_demos.protocol import (experiment_a_trials, grasp_region, grasped_at_edge,
+                                       grid_offsets,
                                        HoldRecord, judge_grasp, max_relative_displacement,
                                        mean_point_distance, OFFSET_LEVELS, region_area)
 
@@ -123,3 +124,11 @@ def test_flood_fill_stops_at_the_extent_and_at_a_failed_origin():
     everywhere = grasp_region(lambda offset: True, 0.001, (0.002, 0.001))
     assert len(everywhere) == 15 and all(everywhere.values())
     assert grasp_region(lambda offset: False, 0.001, (0.002, 0.001)) == {(0, 0): False}
+
+
+def test_a_region_on_the_grid_edge_is_reported():
+    disc = grasp_region(lambda offset: np.hypot(*offset) <= 0.0025, 0.001, (0.004, 0.004))
+    assert not grasped_at_edge(disc, 0.001, (0.004, 0.004))
+    wide = grasp_region(lambda offset: abs(offset[1]) <= 0.001, 0.001, (0.004, 0.004))
+    assert grasped_at_edge(wide, 0.001, (0.004, 0.004))     # x runs on beyond +-4 mm
+    assert not grasped_at_edge({(4, 0): False, (0, 0): True}, 0.001, (0.004, 0.004))
