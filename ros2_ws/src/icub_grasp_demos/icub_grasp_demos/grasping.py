@@ -162,7 +162,7 @@ class Grasper:
         # while it holds, hand_sim runs free up to a sim time set here (_run_free).
         self._lockstep = bool(sim['lockstep'])
         self._free_until = 0.0          # sim s: the end of the free run last set
-        self._free_while_holding = False    # each palm move runs free until release()
+        self._free_while_holding = False    # palm moves run free (lift_and_hold to release)
         # A client stopped while it planned or held leaves hand_sim paused or running
         # free: this one starts it running, in its lockstep.
         if sim['paused'] or sim['free_run_until_s'] > client.now():
