@@ -162,7 +162,7 @@ class Grasper:
         # while it holds, hand_sim runs free up to a sim time set here (_run_free).
         self._lockstep = bool(sim['lockstep'])
         self._free_until = 0.0          # sim s: the end of the free run last set
-        self._free_while_holding = False    # palm moves run free (lift_and_hold to release)
+        self._free_while_holding = False    # palm moves run free (lift_and_hold to open)
         # A client stopped while it planned or held leaves hand_sim paused or running
         # free: this one starts it running, in its lockstep.
         if sim['paused'] or sim['free_run_until_s'] > client.now():
@@ -372,10 +372,14 @@ class Grasper:
         self._free_until = until
 
     def _end_free_run(self) -> None:
-        """Lockstep again now, unless the free run is over already (before an open signal)."""
+        """Lockstep again now, unless the free run is over already (before an open signal).
+
+        No palm move runs free after it either, until the next lift_and_hold asks so.
+        """
         if self._free_until > self.client.now():
             self.client.set_parameters('hand_sim', {'free_run_until_s': 0.0})
         self._free_until = 0.0
+        self._free_while_holding = False
 
     def _wait_open(self) -> None:
         if self._opening is not None:
@@ -385,7 +389,6 @@ class Grasper:
     def release(self, retreat_height: float | None = None) -> None:
         """Open the hand (the controller's open signal), then move the palm up."""
         self._end_free_run()
-        self._free_while_holding = False
         self.client.open_hand()
         self._grasping = False
         if self.client.palm_command is not None:

@@ -250,6 +250,17 @@ def test_the_simulator_runs_free_only_while_the_controller_holds(tmp_path):
             assert previous == 'free run', f'{call} sent without a free run of its own'
 
 
+def test_palm_moves_run_free_no_more_once_the_hand_opens_without_a_release():
+    graph = FakeGraph()
+    grasper, block, true_pose = _grasper_with_one_block(graph, 0.1)
+    assert grasper.grasp(block, 'hanoi_1', true_pose, grasper.plan(block), measure=False,
+                         free_while_holding=True).judgement.success
+    graph.calls.clear()
+    grasper.new_scene([scene_object('hanoi_1', block, true_pose)])     # opens the hand
+    grasper.approach(grasp_palm_pose(block, true_pose))
+    assert 'start_open' in graph.calls and 'free run' not in graph.calls
+
+
 def test_a_hold_runs_free_for_its_own_length_only(tmp_path):
     graph = FakeGraph(late=0.5)
     grasper, block, true_pose = _grasper_with_one_block(graph, 1.0)
