@@ -54,9 +54,12 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
-def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, rows: list,
-               start: float) -> dict:
-    """The actual PIOPE {(i, j): grasped} of one strategy; appends a row per grasp to rows."""
+def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, extent,
+               rows: list, start: float) -> dict:
+    """The actual PIOPE {(i, j): grasped} of one strategy within +-extent (2,) m.
+
+    Appends a row per grasp to rows.
+    """
     def is_grasped(offset_xy) -> bool:
         offset = np.array([offset_xy[0], offset_xy[1], 0.0])
         estimated = estimate_for_offset(preset, true_pose, offset)
@@ -72,7 +75,6 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, r
               f'({time.monotonic() - start:.0f} s)', flush=True)
         return outcome.judgement.success
 
-    extent = np.asarray(preset.required_piope[:2]) * args.extent
     return grasp_region(is_grasped, args.step, extent, args.full_grid)
 
 
@@ -157,10 +159,10 @@ def run_grid(client: NodeClient, args) -> int:
         preset = object_preset(name)
         true_pose = yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
         plan = grasper.plan(preset)
-        regions = {strategy: map_region(grasper, preset, true_pose, plan, strategy, args,
-                                        rows, start)
-                   for strategy in args.strategies}
         extent = np.asarray(preset.required_piope[:2]) * args.extent
+        regions = {strategy: map_region(grasper, preset, true_pose, plan, strategy, args,
+                                        extent, rows, start)
+                   for strategy in args.strategies}
         at_edge = {s: grasped_at_edge(r, args.step, extent) for s, r in regions.items()}
         for strategy in (s for s, edge in at_edge.items() if edge):
             print(f'[experiment_b] warning: the {strategy} region of {name} reaches the '
