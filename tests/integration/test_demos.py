@@ -1,15 +1,18 @@
 """The demos end to end: the real launch-free scripts start the four real nodes.
 
-Each test runs a reduced job (a reduced Experiment A; a two-block Towers of Hanoi)
-as a subprocess, like `make demo` does, and checks its exit status, that every node
-stopped cleanly, that every grasp succeeded, and the presence and form of its outputs.
+Each test runs a reduced job (a reduced Experiment A; a two-block Towers of Hanoi;
+a small Experiment B grid, interrupted and resumed) as a subprocess, like `make demo`
+does, and checks its exit status, that every node stopped cleanly, that every grasp
+succeeded, and the presence and form of its outputs.
 """
 
 import csv
 import json
 import os
 import pathlib
+import signal
 import subprocess
+import time
 
 import pytest
 
@@ -90,3 +93,45 @@ def test_two_block_hanoi(tmp_path):
     assert [p.name for p in snapshots] == ['move01_approached.png', 'move01_grasped.png',
                                            'move01_lifted.png']
     assert all(p.read_bytes()[:8] == PNG_SIGNATURE for p in snapshots)
+
+
+@pytest.mark.timeout(2 * JOB_TIMEOUT_S + 30)
+def test_an_interrupted_experiment_b_keeps_its_offsets_and_resumes(tmp_path):
+    # three offsets: (-4, 0), (0, 0) and (+4, 0) mm, all inside the cube's required PIOPE
+    grid = ['--objects', 'cube', '--strategies', 'planned', '--step', '0.004',
+            '--extent', '0.7', '--hold', '0.5']
+    first = tmp_path / 'first'
+    process = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'experiment_b.sh'), *grid],
+                               env=dict(os.environ, RESULTS_DIR=str(first)),
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + JOB_TIMEOUT_S
+    judged = []
+    for line in process.stdout:                 # Ctrl-C after the first judged offset
+        if '[experiment_b] cube planned offset' in line:
+            judged.append(line)
+            process.send_signal(signal.SIGINT)
+            break
+        assert time.monotonic() < deadline
+    _, stderr = process.communicate(timeout=60)
+    print(stderr[-3000:])
+    assert judged, 'no offset was judged'
+    assert process.returncode == 130, stderr[-3000:]
+    assert 'exited with' not in stderr and 'did not stop' not in stderr
+    assert '[experiment_b] interrupted' in stderr and '[experiment_b] error' not in stderr
+    with open(first / 'piope_grid.csv') as stream:
+        kept = list(csv.DictReader(stream))
+    assert 1 <= len(kept) < 3
+    assert kept[0]['offset_x_mm'] == '0.0' and kept[0]['success'] == 'True'
+
+    second = tmp_path / 'second'
+    process = _run_script('experiment_b.sh', second, *grid, '--resume', str(first))
+    _assert_clean_run(process, second)
+    data = json.loads((second / 'experiment_b.json').read_text())
+    assert data['resumed_from'] == str(first) and data['reused_offsets'] == len(kept)
+    assert data['objects']['cube']['tested'] == {'planned': 3}
+    assert sorted(map(tuple, data['objects']['cube']['grasped_offsets_mm']['planned'])) == \
+        [(-4.0, 0.0), (0.0, 0.0), (4.0, 0.0)]
+    with open(second / 'piope_grid.csv') as stream:
+        rows = list(csv.DictReader(stream))
+    assert rows[:len(kept)] == kept and len(rows) == 3
+    assert (second / 'fig9_cube.png').read_bytes()[:8] == PNG_SIGNATURE

@@ -4,7 +4,8 @@ Per object: plan once from the estimated pose; per trial put the object at the
 trial's offset (palm axes) from the estimated pose, grasp, lift, hold 10 s of sim
 time, judge by the three criteria, open. (The object stands at one table point and
 the estimate, hence the palm, moves: the same relative offset.) Writes trials.csv,
-experiment_a.json and table_ii.md into --results.
+experiment_a.json and table_ii.md into --results; trials.csv grows by a row as each
+trial ends, so an interrupted run keeps the trials it finished.
 """
 
 import argparse
@@ -21,7 +22,7 @@ from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
 from icub_grasp_demos.protocol import experiment_a_trials, hold_fields, mean_point_distance, \
     OFFSET_LEVELS
-from icub_grasp_demos.report import summarise_trials, table_ii_markdown, write_csv, write_json
+from icub_grasp_demos.report import CsvLog, summarise_trials, table_ii_markdown, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
 
@@ -54,6 +55,7 @@ def run_trials(client: NodeClient, args) -> int:
     grasper = Grasper(client, GraspSettings(hold_time=args.hold, hardness=args.hardness))
     rows, plans = [], {}
     args.results.mkdir(parents=True, exist_ok=True)
+    trial_log = CsvLog(args.results / 'trials.csv')      # a row as each trial ends
     for name in args.objects:
         preset = object_preset(name)
         true_pose = yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
@@ -88,15 +90,16 @@ def run_trials(client: NodeClient, args) -> int:
                 'execute_wall_s': outcome.execute_time,
             }
             rows.append(row)
+            trial_log.append(row)
             verdict = 'ok' if row['success'] else f'FAILED ({row["failed"]})'
             print(f'[experiment_a] {name} {trial.label} #{trial.index + 1}: {verdict}, '
                   f'contact distance {row["contact_distance_mm"]:.1f} mm, displacement '
                   f'{row["max_displacement_mm"]:.1f} mm ({time.monotonic() - start:.0f} s)',
                   flush=True)
     grasper.finish()
+    trial_log.close()
     summary = summarise_trials(rows)
     wall = time.monotonic() - start
-    write_csv(args.results / 'trials.csv', rows)
     write_json(args.results / 'experiment_a.json',
                {'trials': rows, 'summary': summary, 'plans': plans, 'wall_time_s': wall,
                 'hold_s': args.hold})

@@ -3,12 +3,16 @@
 Per object and strategy: grasp with the object at offsets of an XY grid around
 its estimated position (a flood fill from the zero offset, or --full-grid),
 judge each by the three criteria, and map the grasped offsets. Writes
-experiment_b.json, piope_grid.csv and fig9_<object>.png into --results.
+experiment_b.json, piope_grid.csv and fig9_<object>.png into --results;
+piope_grid.csv grows by a row as each offset is judged, beside experiment_b_run.json
+(the run's settings and plans), so that --resume can take up an interrupted run: the
+offsets it judged are reused, not grasped again.
 With --combine it runs nothing: it writes experiment_b.json and the figures of
 earlier runs' results together (one run per strategy, say) into --results.
 """
 
 import argparse
+import csv
 import json
 import pathlib
 import sys
@@ -23,10 +27,12 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
 from icub_grasp_demos.protocol import grasp_region, grasped_at_edge, region_area
-from icub_grasp_demos.report import plot_piope, write_csv, write_json
+from icub_grasp_demos.report import CsvLog, plot_piope, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
 STRATEGIES = {'planned': ExecuteGrasp.Goal.PLANNED, 'baseline': ExecuteGrasp.Goal.BASELINE}
+GRID_FILE = 'piope_grid.csv'
+RUN_FILE = 'experiment_b_run.json'    # the settings and plans that a resumed run must share
 
 
 def parse_args(argv):
@@ -48,6 +54,10 @@ def parse_args(argv):
     parser.add_argument('--hardness', type=float, default=0.0,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
     parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
+    parser.add_argument('--resume', type=pathlib.Path, metavar='FOLDER',
+                        help='reuse the offsets an earlier, interrupted run judged (its '
+                        f'{GRID_FILE} and {RUN_FILE}); it must have the same step, hold '
+                        'and hardness, and its plans must be the ones made now')
     parser.add_argument('--combine', nargs='+', type=pathlib.Path, metavar='FOLDER',
                         help='run nothing: report the results of earlier runs (their '
                         'experiment_b.json, e.g. one run per strategy) together')
@@ -55,20 +65,26 @@ def parse_args(argv):
 
 
 def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, extent,
-               rows: list, start: float) -> dict:
+               grid_log: CsvLog, known: dict, start: float) -> dict:
     """The actual PIOPE {(i, j): grasped} of one strategy within +-extent (2,) m.
 
-    Appends a row per grasp to rows.
+    Logs a row per offset; an offset in known ({(i, j): row} of an earlier run) is
+    logged and answered from its row, without a grasp.
     """
     def is_grasped(offset_xy) -> bool:
+        cell = (round(offset_xy[0] / args.step), round(offset_xy[1] / args.step))
+        if cell in known:
+            grid_log.append(known[cell])
+            return known[cell]['success']
         offset = np.array([offset_xy[0], offset_xy[1], 0.0])
         estimated = estimate_for_offset(preset, true_pose, offset)
         grasper.new_scene([scene_object(preset.name, preset, true_pose)])
         outcome = grasper.grasp(preset, preset.name, estimated, plan, STRATEGIES[strategy],
                                 measure=False)
-        rows.append({'object': preset.name, 'strategy': strategy,
-                     'offset_x_mm': offset[0] * 1e3, 'offset_y_mm': offset[1] * 1e3,
-                     'success': outcome.judgement.success, 'failed': outcome.failed_text})
+        grid_log.append({'object': preset.name, 'strategy': strategy,
+                         'offset_x_mm': offset[0] * 1e3, 'offset_y_mm': offset[1] * 1e3,
+                         'success': outcome.judgement.success,
+                         'failed': outcome.failed_text})
         print(f'[experiment_b] {preset.name} {strategy} offset ({offset[0] * 1e3:+.1f}, '
               f'{offset[1] * 1e3:+.1f}) mm: '
               f'{"ok" if outcome.judgement.success else outcome.failed_text} '
@@ -76,6 +92,45 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, e
         return outcome.judgement.success
 
     return grasp_region(is_grasped, args.step, extent, args.full_grid)
+
+
+def run_settings(args) -> dict:
+    """The settings an interrupted run and its resumption must share."""
+    return {'step_mm': args.step * 1e3, 'hold_s': args.hold, 'hardness': args.hardness}
+
+
+def plan_parameters(plan) -> dict:
+    """A plan's template parameters (lists, rad and m), as kept in RUN_FILE."""
+    return {k: [float(v) for v in getattr(plan.result, k)] for k in ('theta0', 'alpha', 'beta')}
+
+
+def earlier_run(folder: pathlib.Path, settings: dict) -> tuple[dict, dict]:
+    """The plans and the judged offsets of an earlier run in folder.
+
+    Returns {object: plan parameters} and {(object, strategy): {(i, j): row}};
+    ValueError when the run cannot be resumed with settings.
+    """
+    try:
+        run = json.loads((folder / RUN_FILE).read_text())
+        earlier = {k: run[k] for k in settings}
+        with open(folder / GRID_FILE, newline='') as stream:
+            rows = list(csv.DictReader(stream))
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        reason = f'no {error} in {RUN_FILE}' if isinstance(error, KeyError) else error
+        raise ValueError(reason) from None
+    if earlier != settings:
+        raise ValueError(f"its settings {earlier} differ from this run's {settings}")
+    known = {}
+    for row in rows:
+        if row.get('success') not in ('True', 'False'):
+            continue                    # the row an interruption cut short
+        cell = (round(float(row['offset_x_mm']) / settings['step_mm']),
+                round(float(row['offset_y_mm']) / settings['step_mm']))
+        known.setdefault((row['object'], row['strategy']), {})[cell] = {
+            'object': row['object'], 'strategy': row['strategy'],
+            'offset_x_mm': float(row['offset_x_mm']), 'offset_y_mm': float(row['offset_y_mm']),
+            'success': row['success'] == 'True', 'failed': row['failed'] or ''}
+    return run.get('plans', {}), known
 
 
 def object_report(folder: pathlib.Path, name: str, required_piope, step: float,
@@ -148,21 +203,47 @@ def combine(args) -> int:
 
 
 def run_grid(client: NodeClient, args) -> int:
-    """Map the actual PIOPE of every object and strategy; 1 on a node failure."""
+    """Map the actual PIOPE of every object and strategy.
+
+    Returns 0, or 1 on a node failure, or 2 when the run to resume does not fit this one.
+    """
     start = time.monotonic()
+    settings = run_settings(args)
+    earlier_plans, known = {}, {}
+    if args.resume is not None:
+        try:
+            if args.resume.resolve() == args.results.resolve():
+                raise ValueError('it is the results folder of this run; give a new one')
+            earlier_plans, known = earlier_run(args.resume, settings)
+        except ValueError as error:
+            print(f'[experiment_b] cannot resume {args.resume}: {error}', file=sys.stderr)
+            return 2
     client.wait_ready(args.ready_timeout)
     client.wait_for_subscribers()
     grasper = Grasper(client, GraspSettings(hold_time=args.hold, hardness=args.hardness))
     args.results.mkdir(parents=True, exist_ok=True)
-    rows, results = [], {}
+    run = {**settings, 'plans': {}}
+    grid_log = CsvLog(args.results / GRID_FILE)
+    results, reused = {}, 0
     for name in args.objects:
         preset = object_preset(name)
         true_pose = yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
         plan = grasper.plan(preset)
+        run['plans'][name] = plan_parameters(plan)
+        write_json(args.results / RUN_FILE, run)
+        if name in earlier_plans and earlier_plans[name] != run['plans'][name]:
+            print(f'[experiment_b] cannot resume {args.resume}: its {name} plan differs from '
+                  'the one made now (other planner settings?)', file=sys.stderr)
+            grasper.finish()
+            grid_log.close()
+            return 2
         extent = np.asarray(preset.required_piope[:2]) * args.extent
-        regions = {strategy: map_region(grasper, preset, true_pose, plan, strategy, args,
-                                        extent, rows, start)
-                   for strategy in args.strategies}
+        regions = {}
+        for strategy in args.strategies:
+            cells = known.get((name, strategy), {})
+            regions[strategy] = map_region(grasper, preset, true_pose, plan, strategy, args,
+                                           extent, grid_log, cells, start)
+            reused += len(cells.keys() & regions[strategy].keys())
         at_edge = {s: grasped_at_edge(r, args.step, extent) for s, r in regions.items()}
         for strategy in (s for s, edge in at_edge.items() if edge):
             print(f'[experiment_b] warning: the {strategy} region of {name} reaches the '
@@ -173,11 +254,15 @@ def run_grid(client: NodeClient, args) -> int:
             {s: [k for k, ok in r.items() if ok] for s, r in regions.items()},
             {s: len(r) for s, r in regions.items()}, at_edge)
     grasper.finish()
+    grid_log.close()
     wall = time.monotonic() - start
-    write_csv(args.results / 'piope_grid.csv', rows)
+    if args.resume is not None:
+        print(f'[experiment_b] {reused} offsets reused from {args.resume}')
     write_json(args.results / 'experiment_b.json',
                {'objects': results, 'step_mm': args.step * 1e3, 'hold_s': args.hold,
-                'full_grid': args.full_grid, 'wall_time_s': wall})
+                'full_grid': args.full_grid, 'wall_time_s': wall,
+                'resumed_from': None if args.resume is None else str(args.resume),
+                'reused_offsets': reused})
     print(f'[experiment_b] done in {wall:.0f} s')
     print(f'[experiment_b] report: {args.results / "experiment_b.json"}')
     return 0

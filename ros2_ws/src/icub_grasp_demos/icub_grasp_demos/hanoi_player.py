@@ -6,7 +6,8 @@ block's pose with a seeded localisation error e_l, plan (cached per block size),
 move the arm (hand_sim adds its position error e_p), grasp, lift, carry, place,
 open, retreat, then check every block against the bookkeeping. Stops with a
 non-zero status the moment a block is dropped, misplaced or out of order.
-Writes hanoi.json, moves.csv, report.md and snapshots of one grasp into --results.
+Writes hanoi.json, moves.csv, report.md and snapshots of one grasp into --results;
+moves.csv grows by a row as each move ends, so an interrupted game keeps its moves.
 """
 
 import argparse
@@ -25,7 +26,7 @@ from icub_grasp_demos.hanoi import BLOCK_PRESETS, block_rest_centre, check_place
 from icub_grasp_demos.node_client import NodeClient, NodeError, run
 from icub_grasp_demos.poses import object_in_palm, Pose, yaw_pose
 from icub_grasp_demos.protocol import hold_fields
-from icub_grasp_demos.report import hanoi_markdown, write_csv, write_json
+from icub_grasp_demos.report import CsvLog, hanoi_markdown, write_json
 
 PEGS = np.array([[0.0, -0.13], [0.0, 0.0], [0.0, 0.13]])   # m, world (x, y) of the points
 SAFETY_MARGIN = 0.05          # m between a carried block and the tallest stack
@@ -198,6 +199,7 @@ def play(client: NodeClient, args) -> int:
     grasper = Grasper(client, GraspSettings(hold_time=args.hold, hardness=args.hardness))
     args.results.mkdir(parents=True, exist_ok=True)
     rows, status = [], 0
+    move_log = CsvLog(args.results / 'moves.csv')        # a row as each move ends
     for game in range(1, args.games + 1):
         hanoi = HanoiGame(client, grasper, args)
         grasper.new_scene(hanoi.scene())
@@ -210,6 +212,7 @@ def play(client: NodeClient, args) -> int:
                 snapshot_dir.mkdir(exist_ok=True)
             row = hanoi.play_move(game, move, snapshot_dir)
             rows.append(row)
+            move_log.append(row)
             error = ('-' if row['placement_error_mm'] is None
                      else f'{row["placement_error_mm"]:.1f} mm')
             print(f'[hanoi] game {game} move {move.number:2d}/{len(moves)}: {row["block"]} '
@@ -226,9 +229,9 @@ def play(client: NodeClient, args) -> int:
             print(f'[hanoi] game {game} ended unsolved: {hanoi.towers.stacks}', file=sys.stderr)
             status = EXIT_FAILED_MOVE
             break
+    move_log.close()
     wall = time.monotonic() - start
     placed = sum(r['placed'] for r in rows)
-    write_csv(args.results / 'moves.csv', rows)
     write_json(args.results / 'hanoi.json',
                {'moves': rows, 'games': args.games, 'blocks': args.blocks,
                 'placed': placed, 'wall_time_s': wall, 'success': status == 0,

@@ -521,16 +521,21 @@ def run(program, name: str, argv=None) -> int:
     """Run program(client) -> exit status with rclpy set up and torn down.
 
     A RuntimeError (NodeError: a node failing; or a plan that cannot be used) is
-    printed as "[name] error: ..." and gives 1; SIGINT gives 130.
+    printed as "[name] error: ..." and gives 1; SIGINT gives 130, also when it shut
+    rclpy down under a call that then failed.
     """
     rclpy.init(args=argv)
     client = NodeClient(name)
     try:
         return int(program(client))
     except RuntimeError as error:
+        if not client.node.context.ok():
+            print(f'[{name}] interrupted', file=sys.stderr)
+            return 130
         print(f'[{name}] error: {error}', file=sys.stderr)
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
+        print(f'[{name}] interrupted', file=sys.stderr)
         return 130
     finally:
         client.close()

@@ -49,18 +49,41 @@ def write_json(path: pathlib.Path, data) -> pathlib.Path:
     return path
 
 
-def write_csv(path: pathlib.Path, rows: list[dict]) -> pathlib.Path:
-    """Write rows (dicts with the same keys) as CSV; sequences become ';'-joined text."""
-    path = pathlib.Path(path)
-    fields = list(rows[0]) if rows else []
-    with open(path, 'w', newline='') as stream:
-        writer = csv.DictWriter(stream, fieldnames=fields)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: ';'.join('nan' if x is None else f'{x:.6g}'
-                                         for x in np.ravel(np.array(v, dtype=object)))
-                             if isinstance(v, list) else v for k, v in _plain(row).items()})
-    return path
+def _csv_fields(row: dict) -> dict:
+    """A row's CSV fields: sequences become ';'-joined text, NaN 'nan'."""
+    return {k: ';'.join('nan' if x is None else f'{x:.6g}'
+                        for x in np.ravel(np.array(v, dtype=object)))
+            if isinstance(v, list) else v for k, v in _plain(row).items()}
+
+
+class CsvLog:
+    """A CSV file written row by row, each row flushed: an interrupted job keeps its rows.
+
+    The first row's keys are the columns (every row has the same keys).
+    """
+
+    def __init__(self, path: pathlib.Path):
+        self.path = pathlib.Path(path)
+        self._stream = open(self.path, 'w', newline='')
+        self._writer = None
+
+    def append(self, row: dict) -> None:
+        """Write one row and flush it to the file."""
+        if self._writer is None:
+            self._writer = csv.DictWriter(self._stream, fieldnames=list(row))
+            self._writer.writeheader()
+        self._writer.writerow(_csv_fields(row))
+        self._stream.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self._stream.close()
+
+    def __enter__(self) -> 'CsvLog':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def summarise_trials(rows: list[dict]) -> dict[str, dict[str, dict]]:

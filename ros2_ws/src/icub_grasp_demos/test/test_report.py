@@ -3,8 +3,8 @@ import json
 
 import numpy as np
 
-from icub_grasp_demos.report import (hanoi_markdown, plot_piope, summarise_trials,
-                                     table_ii_markdown, write_csv, write_json)
+from icub_grasp_demos.report import (CsvLog, hanoi_markdown, plot_piope, summarise_trials,
+                                     table_ii_markdown, write_json)
 
 
 def _row(obj, level, success, distance):
@@ -28,15 +28,31 @@ def test_summary_and_table_ii():
     assert table[3] == '| 110 % Y | 0/2, N/A | 4/4, 8.1 | 0/1, N/A | 0/4, N/A |'
 
 
+def _read_csv(path):
+    with open(path, newline='') as stream:
+        return list(csv.DictReader(stream))
+
+
 def test_csv_and_json(tmp_path):
-    write_csv(tmp_path / 't.csv', ROWS)
-    with open(tmp_path / 't.csv') as stream:
-        rows = list(csv.DictReader(stream))
+    with CsvLog(tmp_path / 't.csv') as log:
+        for row in ROWS:
+            log.append(row)
+    rows = _read_csv(tmp_path / 't.csv')
+    assert len(rows) == len(ROWS)
     assert rows[0]['offset_mm'] == '1;2;0' and rows[0]['success'] == 'True'
     assert rows[2]['offset_mm'] == 'nan;1;2.5;3'
     write_json(tmp_path / 't.json', {'rows': ROWS, 'n': np.int64(3)})
     data = json.loads((tmp_path / 't.json').read_text())
     assert data['n'] == 3 and data['rows'][4]['contact_distance_mm'] is None
+
+
+def test_a_csv_log_holds_every_row_written_before_an_interruption(tmp_path):
+    log = CsvLog(tmp_path / 'grid.csv')
+    log.append(ROWS[0])
+    log.append(ROWS[1])
+    # read while the job would still run (or after it was killed): both rows are there
+    assert [r['contact_distance_mm'] for r in _read_csv(tmp_path / 'grid.csv')] == ['1.0', '2.0']
+    log.close()
 
 
 def test_piope_png(tmp_path):
