@@ -54,13 +54,14 @@ def parse_args(argv):
     parser.add_argument('--hardness', type=float, default=0.0,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
     parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
-    parser.add_argument('--resume', type=pathlib.Path, metavar='FOLDER',
-                        help='reuse the offsets an earlier, interrupted run judged (its '
-                        f'{GRID_FILE} and {RUN_FILE}); it must have the same step, hold '
-                        'and hardness, and its plans must be the ones made now')
-    parser.add_argument('--combine', nargs='+', type=pathlib.Path, metavar='FOLDER',
-                        help='run nothing: report the results of earlier runs (their '
-                        'experiment_b.json, e.g. one run per strategy) together')
+    earlier = parser.add_mutually_exclusive_group()
+    earlier.add_argument('--resume', type=pathlib.Path, metavar='FOLDER',
+                         help='reuse the offsets an earlier, interrupted run judged (its '
+                         f'{GRID_FILE} and {RUN_FILE}); it must have the same step, hold '
+                         'and hardness, and its plans must be the ones made now')
+    earlier.add_argument('--combine', nargs='+', type=pathlib.Path, metavar='FOLDER',
+                         help='run nothing: report the results of earlier runs (their '
+                         'experiment_b.json, e.g. one run per strategy) together')
     return parser.parse_args(argv)
 
 

@@ -148,3 +148,9 @@ def test_a_run_of_other_settings_is_not_resumed(tmp_path, change, reason):
 def test_a_folder_without_a_run_is_not_resumed(tmp_path):
     with pytest.raises(ValueError, match='No such file'):
         earlier_run(tmp_path, {'step_mm': 1.0, 'hold_s': 2.0, 'hardness': 0.0})
+
+
+def test_resume_and_combine_exclude_each_other(capsys):
+    with pytest.raises(SystemExit):
+        parse_args(['--results', 'r', '--resume', 'a', '--combine', 'b'])
+    assert 'not allowed with argument' in capsys.readouterr().err
