@@ -86,6 +86,15 @@ class TouchOutcome:
     palm_clear: np.ndarray
 
 
+def dot_rows(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """Products (..., M) of points (..., 3) and matrix (3, M), as one matrix product.
+
+    numpy multiplies a stacked operand slice by slice; flattened, the same dot
+    products are a single BLAS call, several times faster for the small slices here.
+    """
+    return (points.reshape(-1, points.shape[-1]) @ matrix).reshape(points.shape[:-1] + (-1,))
+
+
 def quaternion_matrix(quaternion) -> np.ndarray:
     """Rotation matrix (3, 3) of a unit quaternion (x, y, z, w)."""
     x, y, z, w = np.asarray(quaternion, dtype=float) / np.linalg.norm(quaternion)
@@ -136,14 +145,16 @@ class TouchSimulator:
         separated = (low > box_center + box_radius) | (high < box_center - box_radius)
         return separated.any(axis=-1)
 
-    def _paths(self, theta0, alpha, beta, phi):
-        """Reachability (P, F, T) and phalanx points (P, F, T, L, K, 3) m along phi (T,)."""
+    def _paths(self, frames, alpha, beta, phi):
+        """Reachability (P, F, T) and phalanx points (P, F, T, L, K, 3) m along phi (T,).
+
+        frames: each finger's flexion frame per candidate (``FingerChain.frame``).
+        """
         run, points = [], []
         for f, chain in enumerate(self.chains):
-            a, b, t0 = alpha[..., f, None], beta[..., f, None], theta0[..., f, None]
-            q, m, reachable = template_motors(chain, a, b, phi)
+            q, m, reachable = template_motors(chain, alpha[..., f, None], beta[..., f, None], phi)
             run.append(reachable)
-            points.append(chain.phalanx_points(t0, q, m, self.fractions))
+            points.append(chain.phalanx_points(None, q, m, self.fractions, frames[f]))
         return np.stack(run, -2), np.stack(points, -5)
 
     def simulate(self, theta0, alpha, beta, offsets, interrupt=None) -> TouchOutcome:
@@ -175,14 +186,17 @@ class TouchSimulator:
     def _simulate(self, theta0, alpha, beta, offsets) -> TouchOutcome:
         """Simulate one chunk of samples (see simulate)."""
         phi = self.config.phi
-        reachable, points = self._paths(theta0, alpha, beta, phi)
+        # Each finger's flexion frame per candidate (P, 1, 3), for the paths and the refinement.
+        frames = [chain.frame(theta0[:, f, None]) for f, chain in enumerate(self.chains)]
+        reachable, points = self._paths(frames, alpha, beta, phi)
         run = first_run(reachable)                                          # (P, F, T)
         # Coarse search over the steps: the points at the middle and end of every
         # phalanx (joint 1 does not move), in float32 since it is the bulk of the work.
         moving = points[..., 1:, :].reshape(points.shape[:3] + (-1, 3)).astype(np.float32)
         sample_planes = self.plane_offsets + offsets @ self.plane_normals.T   # (S, planes)
         # Planes outermost, so that every step is one elementwise pass over (P,S,F,T,N).
-        projected = np.moveaxis(moving @ self.plane_normals.T.astype(np.float32), -1, 0)
+        projected = np.moveaxis(dot_rows(moving, self.plane_normals.T.astype(np.float32)),
+                                -1, 0)
         planes = sample_planes.T.astype(np.float32)[:, None, :, None, None, None]
         table = projected[-1][:, None] - planes[-1]                         # (P,S,F,T,N)
         obstacle = projected[0][:, None] - planes[0]
@@ -202,7 +216,7 @@ class TouchSimulator:
         high = np.where(touched, phi[first], run_end[:, None])
         g_low = np.take_along_axis(clearance, before[..., None], -1)[..., 0].astype(float)
         g_high = np.take_along_axis(clearance, first[..., None], -1)[..., 0].astype(float)
-        states = [self._refine(f, theta0, alpha, beta, sample_planes, low[..., f],
+        states = [self._refine(f, frames[f], alpha, beta, sample_planes, low[..., f],
                                high[..., f], g_low[..., f], g_high[..., f], touched[..., f])
                   for f in range(len(self.chains))]
         contact_phi = np.stack([state[0] for state in states], -1)
@@ -213,7 +227,7 @@ class TouchSimulator:
             normals = np.stack([state[4] for state in states], -2)           # (P,S,F,3)
             good = good & self.antipodal(contacts_palm, normals)[..., None]
         palm_clear = self.palm_clear(offsets)
-        contacts = (contacts_palm - self.position - offsets[:, None, :]) @ self.rotation
+        contacts = dot_rows(contacts_palm - self.position - offsets[:, None, :], self.rotation)
         contacts = np.where(run.any(axis=-1)[:, None, :, None], contacts, np.nan)
         return TouchOutcome(contacts=contacts, touched=on_object, good=good,
                             contact_phi=contact_phi,
@@ -237,22 +251,21 @@ class TouchSimulator:
         return (((inward_thumb * line).sum(-1) >= cone)
                 & ((inward_rest * -line).sum(-1) >= cone))
 
-    def _refine(self, f, theta0, alpha, beta, sample_planes, low, high, g_low, g_high,
+    def _refine(self, f, frame, alpha, beta, sample_planes, low, high, g_low, g_high,
                 touched):
         """Regula falsi on phi between the last free and first touching step of finger f.
 
-        Returns the contact phi (P, S), the contact point (P, S, 3) m in the palm
-        frame (the fingertip where the finger touches nothing), whether the contact
-        is with the table (P, S), whether it is a good fingertip touch (P, S) and the
-        outward surface normal (P, S, 3) there.
+        frame: finger f's flexion frame per candidate. Returns the contact phi (P, S),
+        the contact point (P, S, 3) m in the palm frame (the fingertip where the finger
+        touches nothing), whether the contact is with the table (P, S), whether it is a
+        good fingertip touch (P, S) and the outward surface normal (P, S, 3) there.
         """
-        frame = self.chains[f].frame(theta0[:, f, None])
         for _ in range(REFINEMENT_ITERATIONS):
             with np.errstate(invalid='ignore', divide='ignore'):
                 share = np.where(touched, np.clip(g_low / (g_low - g_high), 0.0, 1.0), 1.0)
             phi = low + share * (high - low)
-            points, _ = self._posture(f, frame, alpha, beta, phi)
-            projected = points @ self.plane_normals.T - sample_planes[:, None, None, :]
+            points, _ = self._posture(f, frame, alpha, beta, phi, with_pad_normal=False)
+            projected = dot_rows(points, self.plane_normals.T) - sample_planes[:, None, None, :]
             clearance = np.minimum(projected[..., :-1].max(axis=-1), projected[..., -1]).min(
                 axis=(-1, -2)) - self.chains[f].finger.phalanx_radius
             free = touched & (clearance > 0.0)
@@ -263,15 +276,16 @@ class TouchSimulator:
                                                                   sample_planes)
         return phi, np.where(touched[..., None], point, tip), hits_table, good, normal
 
-    def _posture(self, f, frame, alpha, beta, phi):
+    def _posture(self, f, frame, alpha, beta, phi, with_pad_normal=True):
         """Phalanx points (P, S, L, K, 3) m and pad normals (P, S, 3) of finger f at phi.
 
-        frame: finger f's flexion frame per candidate, each (P, 1, 3).
+        frame: finger f's flexion frame per candidate, each (P, 1, 3). The normals are
+        None unless with_pad_normal.
         """
         chain = self.chains[f]
         q1, distal, _ = template_motors(chain, alpha[:, f, None], beta[:, f, None], phi)
-        return (chain.phalanx_points(None, q1, distal, self.fractions, frame),
-                chain.pad_normal(None, q1, distal, frame))
+        points = chain.phalanx_points(None, q1, distal, self.fractions, frame)
+        return points, (chain.pad_normal(None, q1, distal, frame) if with_pad_normal else None)
 
     def _onto_object(self, point, sample_faces):
         """Move points (P, S, 3) m outside the object onto it by projections onto faces.
@@ -281,7 +295,7 @@ class TouchSimulator:
         """
         normals = self.plane_normals[:-1]
         for _ in range(SURFACE_PROJECTIONS):
-            excess = point @ normals.T - sample_faces                        # (P, S, faces)
+            excess = dot_rows(point, normals.T) - sample_faces               # (P, S, faces)
             worst = np.argmax(excess, axis=-1)
             amount = np.maximum(np.take_along_axis(excess, worst[..., None], -1), 0.0)
             point = point - amount * normals[worst]
@@ -290,7 +304,7 @@ class TouchSimulator:
     def _finger_state(self, f, frame, alpha, beta, phi, sample_planes):
         """Contact point, table contact, tip quality, fingertip, surface normal at phi (P, S)."""
         points, pad = self._posture(f, frame, alpha, beta, phi)
-        projected = points @ self.plane_normals.T - sample_planes[:, None, None, :]
+        projected = dot_rows(points, self.plane_normals.T) - sample_planes[:, None, None, :]
         obj, table = projected[..., :-1].max(axis=-1), projected[..., -1]
         nearest = np.minimum(obj, table)                                     # (P,S,L,K)
         link = np.argmin(nearest.min(axis=-1), axis=-1)                      # (P,S)
