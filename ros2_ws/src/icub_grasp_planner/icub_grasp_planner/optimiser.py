@@ -120,17 +120,23 @@ class GraspProblem(Problem):
         """The touch-phase outcome of decision vectors x (P, n_var), eq. (12)."""
         return self.simulator.simulate(*self.decode(x), self.offsets, self.interrupt)
 
-    def margin_shortfall(self, x):
-        """Share (P,) of the margin samples that decision vectors x (P, n_var) miss."""
+    def outcome_and_margin_shortfall(self, x):
+        """outcome(x) and the share (P,) of the margin samples that x misses.
+
+        One simulation of both sample sets: its cost per call is shared.
+        """
         if not len(self.margin_offsets):
-            return np.zeros(np.atleast_2d(x).shape[0])
-        outcome = self.simulator.simulate(*self.decode(x), self.margin_offsets, self.interrupt)
-        return 1.0 - outcome.stable.mean(axis=-1)
+            return self.outcome(x), np.zeros(np.atleast_2d(x).shape[0])
+        both = self.simulator.simulate(*self.decode(x), np.vstack(
+            [self.offsets, self.margin_offsets]), self.interrupt)
+        count = self.offsets.shape[0]
+        return both.samples(0, count), 1.0 - both.samples(count).stable.mean(axis=-1)
 
     def scores(self, outcome, margin_shortfall=0.0):
         """Objective (P,) m and constraint (P,) of an outcome, eqs. (16), (17).
 
-        margin_shortfall (P,), from margin_shortfall(): 0 gives the paper's objective.
+        margin_shortfall (P,), from outcome_and_margin_shortfall(): 0 gives the paper's
+        objective.
         """
         error = np.linalg.norm(outcome.contacts - self.grasp_points, axis=-1)
         error = np.where(np.isfinite(error), error, NO_CONTACT_ERROR)
@@ -139,8 +145,8 @@ class GraspProblem(Problem):
         return objective, failing + (1.0 - outcome.palm_clear.mean())
 
     def _evaluate(self, x, out, *args, **kwargs):
-        outcome = self.outcome(x)
-        objective, constraint = self.scores(outcome, self.margin_shortfall(x))
+        outcome, margin_shortfall = self.outcome_and_margin_shortfall(x)
+        objective, constraint = self.scores(outcome, margin_shortfall)
         out['F'] = objective[:, None]
         out['G'] = constraint[:, None]
         out['coverage'] = outcome.stable.mean(axis=-1)

@@ -85,6 +85,20 @@ class TouchOutcome:
     stable: np.ndarray
     palm_clear: np.ndarray
 
+    @staticmethod
+    def concatenate(parts) -> 'TouchOutcome':
+        """One outcome of the samples of parts, in order."""
+        return TouchOutcome(**{field: np.concatenate([getattr(p, field) for p in parts],
+                                                     0 if field == 'palm_clear' else 1)
+                               for field in TouchOutcome.__dataclass_fields__})
+
+    def samples(self, start: int, stop: int | None = None) -> 'TouchOutcome':
+        """The outcome of samples start to stop (exclusive) only."""
+        return TouchOutcome(**{field: (getattr(self, field)[start:stop]
+                                       if field == 'palm_clear'
+                                       else getattr(self, field)[:, start:stop])
+                               for field in TouchOutcome.__dataclass_fields__})
+
 
 def dot_rows(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     """Products (..., M) of points (..., 3) and matrix (3, M), as one matrix product.
@@ -173,15 +187,7 @@ class TouchSimulator:
             if interrupt is not None and parts and interrupt():
                 raise Interrupted('touch simulation interrupted')
             parts.append(self._simulate(theta0, alpha, beta, offsets[start:start + chunk]))
-        if len(parts) == 1:
-            return parts[0]
-        return TouchOutcome(
-            contacts=np.concatenate([p.contacts for p in parts], 1),
-            touched=np.concatenate([p.touched for p in parts], 1),
-            good=np.concatenate([p.good for p in parts], 1),
-            contact_phi=np.concatenate([p.contact_phi for p in parts], 1),
-            stable=np.concatenate([p.stable for p in parts], 1),
-            palm_clear=np.concatenate([p.palm_clear for p in parts]))
+        return parts[0] if len(parts) == 1 else TouchOutcome.concatenate(parts)
 
     def _simulate(self, theta0, alpha, beta, offsets) -> TouchOutcome:
         """Simulate one chunk of samples (see simulate)."""

@@ -54,15 +54,19 @@ def test_margin_term_widens_the_predicted_piope(simulator):
     problem = GraspProblem(simulator, CUBE.grasp_points, OFFSETS, PlannerConfig(**margin))
     decision = [np.concatenate([r.theta0[problem.theta0_fingers], r.alpha, r.beta])
                 for r in (with_margin, without)]
-    missed = problem.margin_shortfall(np.array(decision))
+    outcome, missed = problem.outcome_and_margin_shortfall(np.array(decision))
     assert missed[0] < missed[1]
+    # the one simulation of both sample sets gives the required samples' own outcome
+    alone = problem.outcome(np.array(decision))
+    for field in ('contacts', 'touched', 'good', 'contact_phi', 'stable', 'palm_clear'):
+        np.testing.assert_array_equal(getattr(outcome, field), getattr(alone, field))
 
 
 def test_no_margin_is_the_papers_objective(simulator):
     problem = GraspProblem(simulator, CUBE.grasp_points, OFFSETS, PlannerConfig())
     assert len(problem.margin_offsets) == 0
-    np.testing.assert_array_equal(problem.margin_shortfall(problem.xl[None]), [0.0])
-    outcome = problem.outcome(problem.xl[None])
+    outcome, missed = problem.outcome_and_margin_shortfall(problem.xl[None])
+    np.testing.assert_array_equal(missed, [0.0])
     weighted = problem.scores(outcome, np.ones(1))[0]
     paper = problem.scores(outcome)[0]
     np.testing.assert_allclose(weighted, (1.0 + problem.margin_weight) * paper)
