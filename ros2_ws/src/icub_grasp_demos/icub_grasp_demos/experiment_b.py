@@ -26,7 +26,7 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
     scene_object
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
-from icub_grasp_demos.protocol import grasp_region, grasped_at_edge, region_area
+from icub_grasp_demos.protocol import grasp_region, grasped_at_edge, grid_cell, region_area
 from icub_grasp_demos.report import CsvLog, plot_piope, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
@@ -65,6 +65,13 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
+def grid_row(name: str, strategy: str, x_mm: float, y_mm: float, success: bool,
+             failed: str) -> dict:
+    """One row of GRID_FILE: an offset (mm) of one object and strategy, and its judgement."""
+    return {'object': name, 'strategy': strategy, 'offset_x_mm': x_mm, 'offset_y_mm': y_mm,
+            'success': success, 'failed': failed}
+
+
 def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, extent,
                grid_log: CsvLog, known: dict, start: float) -> dict:
     """The actual PIOPE {(i, j): grasped} of one strategy within +-extent (2,) m.
@@ -73,7 +80,7 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, e
     logged and answered from its row, without a grasp.
     """
     def is_grasped(offset_xy) -> bool:
-        cell = (round(offset_xy[0] / args.step), round(offset_xy[1] / args.step))
+        cell = grid_cell(offset_xy[0], offset_xy[1], args.step)
         if cell in known:
             grid_log.append(known[cell])
             return known[cell]['success']
@@ -82,10 +89,8 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, e
         grasper.new_scene([scene_object(preset.name, preset, true_pose)])
         outcome = grasper.grasp(preset, preset.name, estimated, plan, STRATEGIES[strategy],
                                 measure=False)
-        grid_log.append({'object': preset.name, 'strategy': strategy,
-                         'offset_x_mm': offset[0] * 1e3, 'offset_y_mm': offset[1] * 1e3,
-                         'success': outcome.judgement.success,
-                         'failed': outcome.failed_text})
+        grid_log.append(grid_row(preset.name, strategy, offset[0] * 1e3, offset[1] * 1e3,
+                                 outcome.judgement.success, outcome.failed_text))
         print(f'[experiment_b] {preset.name} {strategy} offset ({offset[0] * 1e3:+.1f}, '
               f'{offset[1] * 1e3:+.1f}) mm: '
               f'{"ok" if outcome.judgement.success else outcome.failed_text} '
@@ -125,12 +130,11 @@ def earlier_run(folder: pathlib.Path, settings: dict) -> tuple[dict, dict]:
     for row in rows:
         if row.get('success') not in ('True', 'False'):
             continue                    # the row an interruption cut short
-        cell = (round(float(row['offset_x_mm']) / settings['step_mm']),
-                round(float(row['offset_y_mm']) / settings['step_mm']))
-        known.setdefault((row['object'], row['strategy']), {})[cell] = {
-            'object': row['object'], 'strategy': row['strategy'],
-            'offset_x_mm': float(row['offset_x_mm']), 'offset_y_mm': float(row['offset_y_mm']),
-            'success': row['success'] == 'True', 'failed': row['failed'] or ''}
+        x_mm, y_mm = float(row['offset_x_mm']), float(row['offset_y_mm'])
+        known.setdefault((row['object'], row['strategy']), {})[
+            grid_cell(x_mm, y_mm, settings['step_mm'])] = grid_row(
+                row['object'], row['strategy'], x_mm, y_mm, row['success'] == 'True',
+                row['failed'] or '')
     return run.get('plans', {}), known
 
 
@@ -181,7 +185,7 @@ def combine(args) -> int:
                     if strategy in target['grasped']:
                         raise ValueError(f'{name} {strategy} is in more than one run')
                     target['grasped'][strategy] = [
-                        (round(x / settings[0]), round(y / settings[0])) for x, y in offsets]
+                        grid_cell(x, y, settings[0]) for x, y in offsets]
                     target['tested'][strategy] = entry['tested'][strategy]
                     target['at_edge'][strategy] = entry.get('reached_grid_edge', {}).get(
                         strategy)

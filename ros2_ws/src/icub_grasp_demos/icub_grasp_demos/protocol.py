@@ -144,6 +144,11 @@ def _grid_limits(extent, step: float) -> np.ndarray:
     return np.floor(np.asarray(extent, dtype=float) / step + 1e-9).astype(int)
 
 
+def grid_cell(x: float, y: float, step: float) -> tuple[int, int]:
+    """The grid index (i, j) of the offset (x, y) on a grid of spacing step (one unit)."""
+    return int(round(x / step)), int(round(y / step))
+
+
 def grid_offsets(extent, step: float) -> np.ndarray:
     """Every XY offset (N, 2) m of a grid with spacing step m within +-extent (2,) m."""
     counts = _grid_limits(extent, step)
@@ -163,8 +168,7 @@ def grasp_region(is_grasped: Callable[[np.ndarray], bool], step: float, extent,
     results: dict[tuple[int, int], bool] = {}
     if full_grid:
         for x, y in grid_offsets(extent, step):
-            key = (int(round(x / step)), int(round(y / step)))
-            results[key] = bool(is_grasped(np.array([x, y])))
+            results[grid_cell(x, y, step)] = bool(is_grasped(np.array([x, y])))
         return results
     queue = deque([(0, 0)])
     while queue:
