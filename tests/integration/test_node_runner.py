@@ -77,3 +77,32 @@ def test_a_topic_reader_holds_the_newest_samples_until_taken(ros_node):
         assert reader.take_newest() is None
     finally:
         node.destroy_node()
+
+
+def test_a_reliable_topic_reader_waits_for_a_sample_and_keeps_it_until_taken(ros_node):
+    import threading
+
+    from icub_node_runner.readers import reader_node, TopicReader
+    from std_msgs.msg import Int32
+
+    publisher = ros_node.create_publisher(Int32, '/reader_wait_probe', 10)
+    node = reader_node('test_reader_wait_probe')
+    try:
+        reader = TopicReader(node, Int32, '/reader_wait_probe', depth=10, reliable=True)
+        assert wait_until(lambda: publisher.get_subscription_count() > 0, 10.0)
+        started = time.monotonic()
+        assert reader.wait(0.2) is False, 'nothing published: the wait times out'
+        assert time.monotonic() - started >= 0.19
+        later = threading.Timer(0.3, lambda: publisher.publish(Int32(data=7)))
+        later.start()
+        started = time.monotonic()
+        assert reader.wait(5.0) is True
+        assert 0.25 <= time.monotonic() - started < 2.0, 'woken by the sample, not the time-out'
+        assert reader.wait(0.0) is True, 'an untaken sample keeps the reader ready'
+        for value in (8, 9):
+            publisher.publish(Int32(data=value))
+        time.sleep(DELIVERY_S)
+        assert [reader.take().data for _ in range(3)] == [7, 8, 9], 'every sample, in order'
+        assert reader.take() is None and reader.wait(0.0) is False
+    finally:
+        node.destroy_node()

@@ -21,6 +21,7 @@ from icub_grasp_interfaces.action import ExecuteGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
+from icub_node_runner.readers import reader_node, TopicReader
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -158,8 +159,11 @@ class GraspControllerNode(Node):
             String, '~/status', QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(ContactState, '/hand/contacts', self._on_contacts,
                                  qos_profile_sensor_data)
-        self.create_subscription(JointState, '/hand/motor_states', self._on_motor_states,
-                                 qos_profile_sensor_data)
+        # The motor states are read on demand, the newest at each control step (hand_sim
+        # publishes them before the tactile sample the contact state comes from): taken
+        # by the executor they woke it once more every control period.
+        self._reader_node = reader_node(self.get_name())
+        self._motor_reader = TopicReader(self._reader_node, JointState, '/hand/motor_states')
         self._action_server = ActionServer(
             self, ExecuteGrasp, 'execute_grasp', self._execute_callback,
             goal_callback=self._goal_callback, cancel_callback=self._cancel_callback)
@@ -239,7 +243,7 @@ class GraspControllerNode(Node):
         if self._deferred_since is not None and self._contacts_fresh():
             self._control_step()
 
-    def _on_motor_states(self, msg: JointState) -> None:
+    def _use_motor_states(self, msg: JointState) -> None:
         names = tuple(msg.name)
         indices = self._motor_index_cache.get(names)
         if indices is None:
@@ -279,6 +283,8 @@ class GraspControllerNode(Node):
 
     def _control_step(self) -> None:
         self._deferred_since = None
+        if (motors := self._motor_reader.take_newest()) is not None:
+            self._use_motor_states(motors)
         set_points = self._machine.step(self._now(), self._contacts, self._measured)
         if set_points is not None:
             self._command_publisher.publish(Float64MultiArray(data=set_points.tolist()))
@@ -389,6 +395,11 @@ class GraspControllerNode(Node):
         response.success = True
         response.message = f'{self._machine.status}; before: {previous}'
         return response
+
+    def destroy_node(self) -> None:
+        """Destroy the readers' node, then this one."""
+        self._reader_node.destroy_node()
+        super().destroy_node()
 
     def _on_transition(self, transition) -> None:
         if transition.source is transition.target:

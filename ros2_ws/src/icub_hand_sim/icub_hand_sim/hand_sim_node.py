@@ -1,8 +1,10 @@
 """hand_sim_node: the MuJoCo hand standing in for the iCub driver (thin shell over the core).
 
 A simulation thread steps ``HandSimulator`` one 20 ms control period at a time,
-publishing /clock during the period and the 50 Hz sensor streams after it; the
-executor thread serves commands and services, which take the simulator's lock.
+publishing /clock during the period and the 50 Hz sensor streams after it. It takes
+the position commands itself, at the start of each period (in lockstep it waits for
+one there), from a reader that no executor spins; the executor thread serves the
+palm commands and the services, which take the simulator's lock.
 """
 
 import array
@@ -16,6 +18,7 @@ from icub_grasp_interfaces.msg import ObjectPoses, TactileArray
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
+from icub_node_runner.readers import reader_node, TopicReader
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.node import Node
@@ -156,7 +159,6 @@ class HandSimNode(Node):
         self.sim = HandSimulator(self.hand, config, STANDARD_SCENES[values['initial_scene']])
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self._command_arrived = threading.Event()
         self._live = {name: values[name] for name, spec in PARAMETERS.items() if spec[2]}
         self._running = threading.Event()       # cleared while paused
         if not values['paused']:
@@ -171,7 +173,12 @@ class HandSimNode(Node):
                                                   qos_profile_sensor_data)
         self._objects_pub = self.create_publisher(ObjectPoses, '/sim/object_poses',
                                                   qos_profile_sensor_data)
-        self.create_subscription(Float64MultiArray, COMMAND_TOPIC, self._on_position_command, 10)
+        # Taken by the simulation thread: through the executor, each command cost a
+        # wake-up of its thread and a hand-over to this one in every lock-stepped period.
+        self._reader_node = reader_node(self.get_name())
+        self._command_reader = TopicReader(self._reader_node, Float64MultiArray,
+                                           COMMAND_TOPIC, depth=10, reliable=True)
+        self._commanded = False     # a command taken since the last lock-stepped period
         self.create_subscription(PoseStamped, '/hand/base_pose_command',
                                  self._on_base_pose_command, 10)
         self.create_service(SetScene, '/sim/set_scene', self._on_set_scene)
@@ -221,19 +228,21 @@ class HandSimNode(Node):
 
     # Commands and services -------------------------------------------------------------
 
-    def _on_position_command(self, msg: Float64MultiArray) -> None:
-        try:
-            with self._lock:
-                clipped = self.sim.set_motor_targets(msg.data)
-        except ValueError as error:
-            self.get_logger().warning(f'ignored {COMMAND_TOPIC}: {error}',
-                                      throttle_duration_sec=LOG_THROTTLE_S)
-        else:
+    def _take_position_commands(self) -> None:
+        """Apply the position commands held since the last period, oldest first."""
+        while (msg := self._command_reader.take()) is not None:
+            self._commanded = True
+            try:
+                with self._lock:
+                    clipped = self.sim.set_motor_targets(msg.data)
+            except ValueError as error:
+                self.get_logger().warning(f'ignored {COMMAND_TOPIC}: {error}',
+                                          throttle_duration_sec=LOG_THROTTLE_S)
+                continue
             if clipped:
                 self.get_logger().warning(
                     f'{COMMAND_TOPIC}: clipped to the motor ranges: {", ".join(clipped)}',
                     throttle_duration_sec=LOG_THROTTLE_S)
-        self._command_arrived.set()
 
     def _on_base_pose_command(self, msg: PoseStamped) -> None:
         if msg.header.frame_id not in ('', 'world'):
@@ -300,21 +309,24 @@ class HandSimNode(Node):
     def _wait_for_command(self) -> None:
         """In lockstep, wait (bounded) until a command has arrived since the last period.
 
-        A free run set meanwhile (free_run_until_s) ends the wait.
+        One taken while the simulator ran free or out of lockstep counts: the controller
+        commands on /clock, which the simulator sends only after this wait. A free run
+        set meanwhile (free_run_until_s) or a stop ends the wait within 0.1 s.
         """
         if not self._live['lockstep'] or self.count_publishers(COMMAND_TOPIC) == 0:
             return
         deadline = time.monotonic() + self._live['lockstep_timeout_s']
-        while not self._command_arrived.is_set() and not self._stop.is_set() \
-                and not self._running_free():
+        while not self._commanded and not self._stop.is_set() and not self._running_free():
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 self.get_logger().warning(
                     f'lockstep: no command within {self._live["lockstep_timeout_s"]} s; '
                     'continuing with the last one', throttle_duration_sec=LOG_THROTTLE_S)
                 break
-            self._command_arrived.wait(min(remaining, 0.1))
-        self._command_arrived.clear()
+            if self._command_reader.wait(min(remaining, 0.1)):
+                break
+        self._take_position_commands()
+        self._commanded = False
 
     def _run(self) -> None:
         next_wall = time.monotonic()
@@ -325,6 +337,7 @@ class HandSimNode(Node):
                 continue
             if not self._running_free():
                 self._wait_for_command()
+            self._take_position_commands()
             free = self._running_free()
             timestep = self.sim.model.opt.timestep
             clock_period = self._live['free_run_clock_period_s' if free else 'clock_period_s']
@@ -413,9 +426,9 @@ class HandSimNode(Node):
     def destroy_node(self) -> None:
         """Stop the simulation thread, then destroy the node."""
         self._stop.set()
-        self._command_arrived.set()
         self._thread.join(timeout=2.0)
         self._close_viewer()
+        self._reader_node.destroy_node()
         super().destroy_node()
 
 
