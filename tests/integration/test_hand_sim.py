@@ -264,6 +264,33 @@ def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
     assert 'lockstep: no command' not in process.log_text()
 
 
+def test_a_command_taken_in_a_free_run_lets_the_next_lock_stepped_period_start(
+        launch, ros_node):
+    """The controller commands on /clock, which comes only after the lockstep wait."""
+    process = _start(launch, ros_node, lockstep=True, lockstep_timeout_s=20.0,
+                     real_time_factor=1.0, clock_period_s=PERIOD)
+    samples, _ = _collect_sim_times(ros_node)
+    assert wait_until(lambda: len(samples) >= 3, timeout=10.0)
+    commands = ros_node.create_publisher(Float64MultiArray, '/hand/position_commands', 10)
+
+    def stopped() -> bool:
+        before = list(samples)
+        time.sleep(0.5)
+        return bool(before) and samples == before
+
+    assert wait_until(stopped, timeout=20.0)
+    start = samples[-1]
+    until = start + 1.0
+    assert_parameter_cases(ros_node, 'hand_sim', [('free_run_until_s', until, True, '')])
+    assert wait_until(lambda: samples[-1] >= start + 0.3, timeout=20.0)   # free, at real time
+    commands.publish(Float64MultiArray(data=[m.lower for m in HAND.motors]))
+    assert wait_until(lambda: samples[-1] >= until - 1e-9, timeout=20.0), samples[-3:]
+    assert wait_until(stopped, timeout=20.0)
+    # One lock-stepped period on the command taken while free, then it waits again.
+    assert until + PERIOD - 1e-9 <= samples[-1] <= until + 2 * PERIOD + 1e-9, samples[-3:]
+    assert 'lockstep: no command' not in process.log_text()
+
+
 def test_paused_holds_the_simulation_until_resumed(hand_sim, ros_node):
     """paused stops physics, /clock and the streams; resumed, the sim time goes on from there."""
     samples, clocks = _collect_sim_times(ros_node)
