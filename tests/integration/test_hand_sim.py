@@ -236,6 +236,13 @@ def _collect_sim_times(ros_node) -> tuple[list, list]:
     return samples, clocks
 
 
+def _stopped(samples: list) -> bool:
+    """Whether samples (filled as they arrive) got nothing new for 0.5 s."""
+    before = list(samples)
+    time.sleep(0.5)
+    return bool(before) and samples == before
+
+
 def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
     """free_run_until_s lets a lock-stepped simulator run without commands up to that time."""
     process = _start(launch, ros_node, lockstep=True, lockstep_timeout_s=20.0,
@@ -245,18 +252,14 @@ def test_a_free_run_goes_back_to_lockstep_by_itself(launch, ros_node):
     assert wait_until(lambda: len(samples) >= 3, timeout=10.0)
     ros_node.create_publisher(Float64MultiArray, '/hand/position_commands', 10)  # silent
 
-    def stopped() -> bool:
-        before = list(samples)
-        time.sleep(0.5)
-        return bool(before) and samples == before
-
     # Once the publisher is matched the simulator waits for a command: its streams stop.
-    assert wait_until(stopped, timeout=20.0)
+    assert wait_until(lambda: _stopped(samples), timeout=20.0)
     start = samples[-1]
     until = start + 0.5
     assert_parameter_cases(ros_node, 'hand_sim', [('free_run_until_s', until, True, '')])
     assert wait_until(lambda: samples[-1] >= until - 1e-9, timeout=20.0), samples[-3:]
-    assert wait_until(stopped, timeout=20.0)    # back in lockstep: no command, no period
+    # Back in lockstep: no command, no period.
+    assert wait_until(lambda: _stopped(samples), timeout=20.0)
     assert samples[-1] <= until + PERIOD + 1e-9, samples[-3:]
     # /clock every free_run_clock_period_s (0.1 s) while free, not every period.
     free = [t for t in clocks if start + PERIOD < t <= until]
@@ -273,19 +276,14 @@ def test_a_command_taken_in_a_free_run_lets_the_next_lock_stepped_period_start(
     assert wait_until(lambda: len(samples) >= 3, timeout=10.0)
     commands = ros_node.create_publisher(Float64MultiArray, '/hand/position_commands', 10)
 
-    def stopped() -> bool:
-        before = list(samples)
-        time.sleep(0.5)
-        return bool(before) and samples == before
-
-    assert wait_until(stopped, timeout=20.0)
+    assert wait_until(lambda: _stopped(samples), timeout=20.0)
     start = samples[-1]
     until = start + 1.0
     assert_parameter_cases(ros_node, 'hand_sim', [('free_run_until_s', until, True, '')])
     assert wait_until(lambda: samples[-1] >= start + 0.3, timeout=20.0)   # free, at real time
     commands.publish(Float64MultiArray(data=[m.lower for m in HAND.motors]))
     assert wait_until(lambda: samples[-1] >= until - 1e-9, timeout=20.0), samples[-3:]
-    assert wait_until(stopped, timeout=20.0)
+    assert wait_until(lambda: _stopped(samples), timeout=20.0)
     # One lock-stepped period on the command taken while free, then it waits again.
     assert until + PERIOD - 1e-9 <= samples[-1] <= until + 2 * PERIOD + 1e-9, samples[-3:]
     assert 'lockstep: no command' not in process.log_text()
