@@ -306,14 +306,18 @@ class HandSimNode(Node):
     def _running_free(self) -> bool:
         return self.sim.time < self._live['free_run_until_s']
 
-    def _wait_for_command(self) -> None:
-        """In lockstep, wait (bounded) until a command has arrived since the last period.
+    def _take_commands_for_period(self) -> None:
+        """Apply the position commands held; in lockstep first wait (bounded) for one.
 
-        One taken while the simulator ran free or out of lockstep counts: the controller
-        commands on /clock, which the simulator sends only after this wait. A free run
-        set meanwhile (free_run_until_s) or a stop ends the wait within 0.1 s.
+        In lockstep the period waits until a command has arrived since the last
+        lock-stepped period. One taken while the simulator ran free or out of lockstep
+        counts: the controller commands on /clock, which the simulator sends only after
+        this wait. A free run set meanwhile (free_run_until_s) or a stop ends the wait
+        within 0.1 s.
         """
-        if not self._live['lockstep'] or self.count_publishers(COMMAND_TOPIC) == 0:
+        if self._running_free() or not self._live['lockstep'] or \
+                self.count_publishers(COMMAND_TOPIC) == 0:
+            self._take_position_commands()
             return
         deadline = time.monotonic() + self._live['lockstep_timeout_s']
         while not self._commanded and not self._stop.is_set() and not self._running_free():
@@ -335,9 +339,7 @@ class HandSimNode(Node):
                 self._running.wait(0.1)             # paused; checks _stop every 0.1 s
                 next_wall = time.monotonic()
                 continue
-            if not self._running_free():
-                self._wait_for_command()
-            self._take_position_commands()
+            self._take_commands_for_period()
             free = self._running_free()
             timestep = self.sim.model.opt.timestep
             clock_period = self._live['free_run_clock_period_s' if free else 'clock_period_s']
