@@ -44,9 +44,9 @@ def parse_args(argv):
     parser.add_argument('--strategies', nargs='+', default=list(STRATEGIES),
                         choices=list(STRATEGIES))
     parser.add_argument('--step', type=float, default=0.001, help='grid spacing, m')
-    parser.add_argument('--extent', type=float, default=4.5,
+    parser.add_argument('--extent', type=float, default=6.0,
                         help='grid half-widths as a multiple of the required PIOPE (the '
-                        "planned cube's region reaches 3.7 times its PIOPE along x, the "
+                        "planned cube's region reaches 4.5 times its PIOPE along x, the "
                         "octagon's 4 times); a region that reaches the edge is reported")
     parser.add_argument('--full-grid', action='store_true',
                         help='test every grid point, not only the connected region')

@@ -128,33 +128,46 @@ class ObjectPreset:
         return position, tuple(float(v) for v in world_palm.as_quat())
 
 
-# The grasp approach: the palm faces the table pitched by 40 deg about its y axis,
-# i.e. object x = (cos 40, 0, -sin 40), y = -y, z = -(sin 40, 0, cos 40) in the palm
-# frame. Only so can this hand's long thumb (85.8 mm from the palm when straight)
-# oppose index and middle: pads facing each other along the object's x axis exist
-# at 30-40 deg of pitch, none with the palm level (see the package README).
-GRASP_ORIENTATION = (0.939693, 0.0, -0.34202, 0.0)
+# The grasp approach: the palm faces the table pitched by p about its y axis, i.e.
+# object x = (cos p, 0, -sin p), y = -y, z = -(sin p, 0, cos p) in the palm frame.
+# Only so can this hand's long thumb (85.8 mm from the palm when straight) oppose
+# index and middle: pads facing each other along the object's x axis exist at 25-40 deg
+# of pitch, none with the palm level (see the package README).
+def grasp_orientation(pitch_deg: float) -> tuple[float, float, float, float]:
+    """The object's orientation (x, y, z, w) in the palm frame for a palm pitch (deg)."""
+    half = np.radians(pitch_deg) / 2.0
+    return (float(np.cos(half)), 0.0, float(-np.sin(half)), 0.0)
+
+
+GRASP_PITCH = 40.0                               # deg, the blocks' (the cube's: below)
+GRASP_ORIENTATION = grasp_orientation(GRASP_PITCH)
 HANOI_WIDTHS = (0.034, 0.040, 0.046, 0.052)      # m, smallest first
 HANOI_HEIGHT = 0.030                             # m
 FINGER_NAMES = ('thumb', 'index', 'middle')
 
-# Width (m) -> nominal object centre (palm frame, m) and desired grasp points
-# (object frame, m; thumb on the -x face, index and middle on the +x face). Found by
-# a search over the fingers' pad postures (free-motion coupling) for pads that face
-# each other across the width within 35 deg, at one height a quarter of the block's
-# height above its centre, with the thumb between index and middle. The 46 mm centre
-# lies between those of 40 and 52 mm: the search's own pick, 8 mm nearer the palm, left
-# the middle finger short of the block at the far end of the PIOPE (coverage 0.89).
+# Width (m) -> palm pitch (deg), nominal object centre (palm frame, m) and desired
+# grasp points (object frame, m; thumb on the -x face, index and middle on the +x
+# face). The blocks' were found by a search over the fingers' pad postures
+# (free-motion coupling) for pads that face each other across the width within 35 deg,
+# at one height a quarter of the block's height above its centre, with the thumb
+# between index and middle. The 46 mm centre lies between those of 40 and 52 mm: the
+# search's own pick, 8 mm nearer the palm, left the middle finger short of the block at
+# the far end of the PIOPE (coverage 0.89). The cube keeps its centre but is grasped
+# at 25 deg, which ties with 30 deg for the largest planned actual PIOPE measured in
+# MuJoCo (Experiment B; 1,058 mm^2 against 872 at 40 deg; docs/measurements.md):
+# lifted far on the thumb's side, it no longer turns out of the middle finger. There
+# the thumb, at the end of its opposition joint, lands 7 mm to the index's side at
+# mid-height: its point is there.
 _OPPOSED_GRASPS = {
-    0.030: ((0.0321, -0.0165, 0.0603),
-            ((-0.0150, -0.0023, 0.0075), (0.0156, 0.0090, 0.0075), (0.0143, -0.0090, 0.0075))),
-    0.034: ((0.0348, -0.0165, 0.0588),
+    0.030: (25.0, (0.0321, -0.0165, 0.0603),
+            ((-0.0150, 0.0070, 0.0000), (0.0156, 0.0090, 0.0075), (0.0143, -0.0090, 0.0075))),
+    0.034: (GRASP_PITCH, (0.0348, -0.0165, 0.0588),
             ((-0.0170, -0.0023, 0.0075), (0.0177, 0.0090, 0.0075), (0.0166, -0.0090, 0.0074))),
-    0.040: ((0.0454, -0.0165, 0.0475),
+    0.040: (GRASP_PITCH, (0.0454, -0.0165, 0.0475),
             ((-0.0200, -0.0026, 0.0075), (0.0194, 0.0090, 0.0075), (0.0205, -0.0090, 0.0075))),
-    0.046: ((0.0455, -0.0165, 0.0480),
+    0.046: (GRASP_PITCH, (0.0455, -0.0165, 0.0480),
             ((-0.0230, -0.0010, 0.0075), (0.0234, 0.0090, 0.0074), (0.0229, -0.0090, 0.0075))),
-    0.052: ((0.0455, -0.0165, 0.0486),
+    0.052: (GRASP_PITCH, (0.0455, -0.0165, 0.0486),
             ((-0.0260, -0.0003, 0.0075), (0.0266, 0.0090, 0.0075), (0.0261, -0.0090, 0.0075))),
 }
 
@@ -170,12 +183,12 @@ def _on_surface(model: ObjectModel, points) -> np.ndarray:
 
 
 def _preset(name, vertices, shape, width, height, piope):
-    centre, grasp_points = _OPPOSED_GRASPS[round(width, 3)]
+    pitch, centre, grasp_points = _OPPOSED_GRASPS[round(width, 3)]
     model = from_points(vertices)
     return ObjectPreset(
         name=name, vertices=vertices, triangles=model.triangles,
         finger_names=FINGER_NAMES, grasp_points=_on_surface(model, grasp_points),
-        position=np.array(centre), orientation=GRASP_ORIENTATION,
+        position=np.array(centre), orientation=grasp_orientation(pitch),
         required_piope=np.asarray(piope, dtype=float), width=width, height=height, shape=shape)
 
 

@@ -25,7 +25,7 @@ def test_preset_goal_is_valid_and_round_trips():
     np.testing.assert_allclose(conversions.grasp_points_in_order(goal, FINGERS),
                                preset('cube').grasp_points)
     position, quaternion = conversions.pose_of(goal)
-    pitch = np.radians(40.0)        # objects.GRASP_ORIENTATION: object x tilted toward -z
+    pitch = np.radians(25.0)        # the cube's palm pitch: object x tilted toward -z
     expected = np.array([[np.cos(pitch), 0.0, -np.sin(pitch)], [0.0, -1.0, 0.0],
                          [-np.sin(pitch), 0.0, -np.cos(pitch)]])
     np.testing.assert_allclose(quaternion_matrix(quaternion), expected, atol=1e-6)

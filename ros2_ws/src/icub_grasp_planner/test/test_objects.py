@@ -3,7 +3,8 @@ import pytest
 import trimesh
 
 from icub_hand_description import TABLE_I
-from icub_grasp_planner.objects import from_mesh, from_points, preset, PRESET_NAMES
+from icub_grasp_planner.objects import from_mesh, from_points, grasp_orientation, preset, \
+    PRESET_NAMES
 
 
 @pytest.mark.parametrize('name', PRESET_NAMES)
@@ -25,6 +26,14 @@ def test_table_i_sizes_and_hanoi_widths():
     assert widths == [0.034, 0.040, 0.046, 0.052]
     np.testing.assert_allclose(preset('hanoi_2').required_piope,
                                TABLE_I['octagon']['required_piope'])
+
+
+def test_the_cube_is_grasped_at_25_deg_of_palm_pitch_the_blocks_at_40():
+    np.testing.assert_allclose(grasp_orientation(40.0), (0.939693, 0.0, -0.342020, 0.0),
+                               atol=1e-6)
+    assert preset('cube').orientation == grasp_orientation(25.0)
+    for name in PRESET_NAMES[1:]:
+        assert preset(name).orientation == grasp_orientation(40.0)
 
 
 def test_unknown_preset_is_named():
