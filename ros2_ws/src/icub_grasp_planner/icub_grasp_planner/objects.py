@@ -131,8 +131,8 @@ class ObjectPreset:
 # The grasp approach: the palm faces the table pitched by p about its y axis, i.e.
 # object x = (cos p, 0, -sin p), y = -y, z = -(sin p, 0, cos p) in the palm frame.
 # Only so can this hand's long thumb (85.8 mm from the palm when straight) oppose
-# index and middle: pads facing each other along the object's x axis exist at 25-40 deg
-# of pitch, none with the palm level (see the package README).
+# index and middle: the search below found pads facing each other along the object's
+# x axis at 30-40 deg of pitch, none with the palm level (see the package README).
 def grasp_orientation(pitch_deg: float) -> tuple[float, float, float, float]:
     """The object's orientation (x, y, z, w) in the palm frame for a palm pitch (deg)."""
     half = np.radians(pitch_deg) / 2.0
