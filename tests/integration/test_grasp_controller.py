@@ -3,6 +3,7 @@
 import math
 import threading
 
+from action_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Duration, Time
 from harness import call_service, send_goal, wait_for_message, wait_for_result
 from icub_grasp_interfaces.action import ExecuteGrasp
@@ -104,11 +105,18 @@ def warm_up(client):
     while DDS still matches the response channel, after wait_for_server said ready."""
     for _ in range(10):
         try:
-            assert not send_goal(client, ExecuteGrasp.Goal(), 1.0).accepted
+            assert refusal(client, ExecuteGrasp.Goal(), 1.0).startswith('invalid goal: ')
             return
         except TimeoutError:
             continue
     raise TimeoutError('the goal service never answered')
+
+
+def refusal(client, goal, timeout: float) -> str:
+    """The reason of a goal the controller ends at once, ABORTED and unsuccessful."""
+    outcome = wait_for_result(send_goal(client, goal, timeout), timeout)
+    assert outcome.status == GoalStatus.STATUS_ABORTED and not outcome.result.success
+    return outcome.result.message
 
 
 @pytest.fixture
@@ -144,10 +152,10 @@ def test_goal_touches_grasps_holds_and_opens(scripted, ros_node):
     phases = [f.phase for f in feedback]
     assert ExecuteGrasp.Feedback.TOUCH in phases and ExecuteGrasp.Feedback.GRASP in phases
     assert any(all(f.in_contact) for f in feedback)
-    # holding: a second goal is rejected with the reason in the log and on ~/status
-    again = send_goal(client, closing_goal(), 10.0)
-    assert not again.accepted
-    assert controller.wait_for_log('the hand is not open (phase HOLD)', timeout=5.0)
+    # holding: a second goal ends at once with the reason in its result and on ~/status
+    assert refusal(client, closing_goal(), 10.0) == \
+        'busy: the hand is not open (phase HOLD); call ~/open first'
+    assert controller.wait_for_log('goal refused: busy: the hand is not open', timeout=5.0)
     response = open_hand(ros_node)
     assert response is not None and response.success, response
     with hand.lock:
@@ -196,7 +204,7 @@ def test_stale_flag_aborts(scripted, ros_node):
     (lambda g: setattr(g, 'touch_timeout', -2.0), 'touch_timeout must be finite and >= 0'),
     (lambda g: setattr(g, 'strategy', 9), 'strategy 9 is not PLANNED (0) or BASELINE (1)'),
 ])
-def test_invalid_goal_rejected_with_the_field(scripted, ros_node, mutate, reason):
+def test_invalid_goal_ends_with_the_field_named(scripted, ros_node, mutate, reason):
     _, controller, client = scripted
     goal = closing_goal()
     goal.trajectory.points = list(goal.trajectory.points)
@@ -204,8 +212,8 @@ def test_invalid_goal_rejected_with_the_field(scripted, ros_node, mutate, reason
     for point in goal.trajectory.points:
         point.positions = list(point.positions)
     mutate(goal)
-    assert not send_goal(client, goal, 10.0).accepted
-    assert controller.wait_for_log(f'goal rejected: invalid goal: {reason}', timeout=5.0)
+    assert refusal(client, goal, 10.0).startswith(f'invalid goal: {reason}')
+    assert controller.alive()
 
 
 # ----- with hand_sim_node, contact_evaluator_node and planner_node -----

@@ -1,11 +1,13 @@
-"""The planner node across processes: a cube plan succeeds, bad goals are rejected,
-identical goals come from the cache, a busy planner rejects a second goal, cancel
-stops a plan, and unusable parameter values are refused with a reason."""
+"""The planner node across processes: a cube plan succeeds, bad goals end INVALID_GOAL
+naming the field, identical goals come from the cache, a busy planner ends a second
+goal with BUSY, cancel stops a plan, and unusable parameter values are refused with a
+reason."""
 
 import threading
 import time
 
 from harness import assert_parameter_cases, send_goal_and_wait, wait_for_message
+from action_msgs.msg import GoalStatus
 from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_grasp_planner.conversions import goal_from_preset
@@ -53,17 +55,18 @@ def test_cube_plan_succeeds_with_full_coverage_then_comes_from_the_cache(planner
     assert again.result.piope_coverage == 1.0
 
 
-def test_invalid_goal_is_rejected_with_the_field_named(planner, ros_node):
+def test_invalid_goal_ends_invalid_with_the_field_named(planner, ros_node):
     process, client = planner
     goal = goal_from_preset(preset('cube'))
     goal.object_pose.header.frame_id = 'world'
     outcome = send_goal_and_wait(ros_node, client, goal, timeout=10.0)
-    assert not outcome.accepted
-    assert process.wait_for_log('object_pose.header.frame_id', timeout=5.0)
+    assert outcome.accepted and outcome.status == GoalStatus.STATUS_ABORTED
+    assert outcome.result.error_code == PlanGrasp.Result.INVALID_GOAL
+    assert outcome.result.error_msg.startswith('object_pose.header.frame_id: must be "palm"')
     assert process.alive()
 
 
-def test_a_second_goal_is_rejected_while_planning_and_cancel_stops_the_first(planner,
+def test_a_second_goal_ends_busy_while_planning_and_cancel_stops_the_first(planner,
                                                                               ros_node):
     process, client = planner
     # A long plan: a fine PIOPE grid, an octagon.
@@ -78,8 +81,8 @@ def test_a_second_goal_is_rejected_while_planning_and_cancel_stops_the_first(pla
     assert handle.accepted
     assert started.wait(20.0)
     second = send_goal_and_wait(ros_node, client, goal_from_preset(preset('cube')), timeout=10.0)
-    assert not second.accepted
-    assert process.wait_for_log('planner busy', timeout=5.0)
+    assert second.result.error_code == PlanGrasp.Result.BUSY
+    assert 'planner busy' in second.result.error_msg
     requested = time.monotonic()
     cancel = call_on_executor(ros_node.executor, handle.cancel_goal_async)
     result = call_on_executor(ros_node.executor, handle.get_result_async)

@@ -16,6 +16,7 @@ for stale_wall_timeout s.
 
 import math
 import time
+import traceback
 
 from icub_grasp_interfaces.action import ExecuteGrasp
 from icub_grasp_interfaces.msg import ContactState
@@ -150,6 +151,7 @@ class GraspControllerNode(Node):
         self._contacts_wall = None
         self._tick_wall = time.monotonic()
         self._goal_wall = -math.inf
+        self._running_goal = None           # the goal handle whose grasp runs now
         self._contacts_stamp = -math.inf
         self._deferred_since = None
         self._motor_index_cache = {}
@@ -316,33 +318,54 @@ class GraspControllerNode(Node):
             goal_request.touch_timeout)
 
     def _goal_callback(self, goal_request) -> GoalResponse:
-        try:
-            self._validate(goal_request)
-        except ValueError as error:
-            return self._reject(f'invalid goal: {error}')
-        accepted, reason = self._machine.can_accept()
-        if not accepted:
-            return self._reject(reason)
+        """Accept every goal: the execute callback ends a bad one with its reason."""
         return GoalResponse.ACCEPT
 
-    def _reject(self, reason: str) -> GoalResponse:
-        self.get_logger().warn(f'goal rejected: {reason}')
-        self._publish_status(f'{self._machine.phase.name}: goal rejected: {reason}')
-        return GoalResponse.REJECT
+    def _refuse(self, goal_handle, result, reason: str):
+        """End a goal that cannot start ABORTED, with the reason in its result."""
+        self.get_logger().warn(f'goal refused: {reason}')
+        self._publish_status(f'{self._machine.phase.name}: goal refused: {reason}')
+        result.message = reason
+        result.final_phase = self._machine.phase.feedback_phase
+        goal_handle.abort()
+        return result
 
     def _cancel_callback(self, goal_handle) -> CancelResponse:
         return CancelResponse.ACCEPT
 
     async def _execute_callback(self, goal_handle):
+        """Run one goal; whatever goes wrong ends it with a result that says why."""
         result = ExecuteGrasp.Result(finger_names=list(self._hand.finger_names))
+        try:
+            return await self._run_goal(goal_handle, result)
+        except Exception as error:
+            self.get_logger().error(f'ExecuteGrasp goal failed: {error!r}\n'
+                                    + traceback.format_exc().rstrip())
+            if self._running_goal is goal_handle:     # stop the fingers of this goal
+                self._machine.abort(self._now(), f'internal error: {error!r}')
+                self._machine.take_outcome()
+            if goal_handle.is_active:
+                goal_handle.abort()
+            result.message = f'internal error: {type(error).__name__}: {error}'
+            return result
+        finally:
+            if self._running_goal is goal_handle:
+                self._running_goal = None
+
+    async def _run_goal(self, goal_handle, result):
+        try:
+            goal = self._validate(goal_handle.request)
+        except ValueError as error:
+            return self._refuse(goal_handle, result, f'invalid goal: {error}')
+        accepted, reason = self._machine.can_accept()
+        if not accepted:
+            return self._refuse(goal_handle, result, f'busy: {reason}')
         self._goal_wall = time.monotonic()
         try:
-            self._machine.start(self._now(), self._validate(goal_handle.request))
+            self._machine.start(self._now(), goal)
         except ValueError as error:
-            result.message = f'not started: {error}'
-            result.final_phase = self._machine.phase.feedback_phase
-            goal_handle.abort()
-            return result
+            return self._refuse(goal_handle, result, f'not started: {error}')
+        self._running_goal = goal_handle
         last_feedback = -math.inf
         while True:
             outcome = self._machine.take_outcome()

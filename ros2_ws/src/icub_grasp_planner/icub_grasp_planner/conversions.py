@@ -1,5 +1,6 @@
 """Where PlanGrasp messages meet numpy: goals, validation, results and markers."""
 
+from dataclasses import dataclass
 import hashlib
 
 from builtin_interfaces.msg import Duration
@@ -11,8 +12,10 @@ from shape_msgs.msg import Mesh, MeshTriangle
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
-from icub_grasp_planner.objects import from_mesh, from_points, ObjectModel, ObjectPreset
+from icub_grasp_planner.objects import (from_mesh, from_points, ObjectModel, ObjectPreset,
+                                        surface_distance)
 from icub_grasp_planner.optimiser import PlanResult, PlanStatus
+from icub_grasp_planner.piope import margin_count, required_piope, sample_count
 
 PALM_FRAME = 'palm'
 _STATUS_CODES = {PlanStatus.SUCCESS: PlanGrasp.Result.SUCCESS,
@@ -73,6 +76,10 @@ def cloud_points(cloud) -> np.ndarray:
     fields = {f.name: f for f in cloud.fields}
     if not all(k in fields and fields[k].datatype == PointField.FLOAT32 for k in 'xyz'):
         raise ValueError('object_cloud needs float32 fields x, y, z')
+    for k in 'xyz':
+        if fields[k].offset + 4 > cloud.point_step:
+            raise ValueError(f'field {k} at offset {fields[k].offset} does not '
+                             f'fit in point_step {cloud.point_step}')
     count = cloud.width * cloud.height
     raw = np.frombuffer(bytes(cloud.data), dtype=np.uint8)
     if count == 0 or raw.size < count * cloud.point_step:
@@ -83,15 +90,38 @@ def cloud_points(cloud) -> np.ndarray:
                      for k in 'xyz'], axis=-1).astype(float)
 
 
-def validate_goal(goal, finger_names) -> str | None:
+@dataclass(frozen=True)
+class GoalLimits:
+    """What one goal may ask of the planner, so that its work and memory stay bounded.
+
+    The sampling and margin settings are the node's, needed to count a goal's samples.
+    """
+
+    max_samples: int                 # PIOPE samples of a plan, margin samples included
+    max_object_points: int           # points of object_cloud, vertices or triangles of a mesh
+    max_time_budget: float           # s
+    grasp_point_tolerance: float     # m, largest distance of a grasp point to the surface
+    default_resolution: float        # m, sampling_resolution when the goal gives 0
+    margin_scale: float
+    margin_resolution: float         # m
+
+
+def validate_goal(goal, finger_names, limits: GoalLimits) -> str | None:
     """Why the goal cannot be planned (naming the field), or None when it can."""
     has_cloud = goal.object_cloud.width * goal.object_cloud.height > 0
     has_mesh = len(goal.object_mesh.triangles) > 0 or len(goal.object_mesh.vertices) > 0
     if has_cloud == has_mesh:
         return ('object_cloud and object_mesh: exactly one must be non-empty, got '
                 + ('both' if has_cloud else 'neither'))
+    sizes = ({'object_cloud points (width * height)':
+              goal.object_cloud.width * goal.object_cloud.height} if has_cloud else
+             {'object_mesh.vertices': len(goal.object_mesh.vertices),
+              'object_mesh.triangles': len(goal.object_mesh.triangles)})
+    for name, size in sizes.items():
+        if size > limits.max_object_points:
+            return f'{name}: {size} is more than max_object_points ({limits.max_object_points})'
     try:
-        object_model(goal)
+        model = object_model(goal)
     except ValueError as error:
         return f'{"object_cloud" if has_cloud else "object_mesh"}: {error}'
     if len(goal.finger_names) != len(finger_names):
@@ -105,8 +135,15 @@ def validate_goal(goal, finger_names) -> str | None:
     if len(goal.grasp_points) != len(goal.finger_names):
         return (f'grasp_points: expected one per finger ({len(goal.finger_names)}), '
                 f'got {len(goal.grasp_points)}')
-    if not all(np.all(np.isfinite(vector(p))) for p in goal.grasp_points):
+    points = np.array([vector(p) for p in goal.grasp_points])
+    if not np.all(np.isfinite(points)):
         return 'grasp_points: must be finite'
+    distance = object_surface_distance(goal, model, points)
+    far = int(np.argmax(distance))
+    if distance[far] > limits.grasp_point_tolerance:
+        return (f'grasp_points[{far}] ({goal.finger_names[far]}): {distance[far]:.4f} m from '
+                f"the object's surface, more than grasp_point_tolerance "
+                f'({limits.grasp_point_tolerance:g} m)')
     if goal.object_pose.header.frame_id != PALM_FRAME:
         return (f'object_pose.header.frame_id: must be "{PALM_FRAME}", got '
                 f'"{goal.object_pose.header.frame_id}"')
@@ -125,18 +162,56 @@ def validate_goal(goal, finger_names) -> str | None:
         value = getattr(goal, name)
         if not np.isfinite(value) or value < 0.0:
             return f'{name}: must be finite and non-negative (0 = default), got {value}'
-    return None
+    if goal.time_budget > limits.max_time_budget:
+        return (f'time_budget: {goal.time_budget:g} s is more than max_time_budget '
+                f'({limits.max_time_budget:g} s)')
+    return _sample_limit_reason(goal, limits)
+
+
+def _sample_limit_reason(goal, limits: GoalLimits) -> str | None:
+    """Why the goal's PIOPE needs more samples than max_samples, or None."""
+    e_r = goal_piope(goal)
+    resolution = goal.sampling_resolution or limits.default_resolution
+    count = sample_count(e_r, resolution) + margin_count(e_r, limits.margin_scale,
+                                                         limits.margin_resolution)
+    if count <= limits.max_samples:
+        return None
+    source = ('required_piope' if np.any(vector(goal.required_piope) > 0.0)
+              else 'localisation_uncertainty + position_control_uncertainty')
+    return (f'sampling_resolution and {source}: a PIOPE of +-{np.round(e_r, 6).tolist()} m '
+            f'sampled every {resolution:g} m gives {count} samples (margin included), '
+            f'more than max_samples ({limits.max_samples})')
+
+
+def goal_piope(goal) -> np.ndarray:
+    """The required PIOPE half-widths e_r (3,) m of a validated goal."""
+    return required_piope(vector(goal.localisation_uncertainty),
+                          vector(goal.position_control_uncertainty),
+                          vector(goal.required_piope))
+
+
+def object_surface_distance(goal, model: ObjectModel, points) -> np.ndarray:
+    """Distance (N,) m of points (N, 3) m (object frame) to the goal's object surface."""
+    if goal.object_cloud.width * goal.object_cloud.height > 0:
+        return surface_distance(model, points, surface_points=cloud_points(goal.object_cloud))
+    vertices, triangles = mesh_arrays(goal.object_mesh)
+    return surface_distance(model, points, surface_triangles=vertices[triangles])
+
+
+def mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) m and triangles (F, 3) of a shape_msgs/Mesh, as given."""
+    vertices = np.array([vector(v) for v in mesh.vertices]).reshape(-1, 3)
+    triangles = np.array([t.vertex_indices for t in mesh.triangles], dtype=int).reshape(-1, 3)
+    return vertices, triangles
 
 
 def object_model(goal) -> ObjectModel:
     """The goal's object as a convex polyhedron; ValueError on bad geometry."""
     if goal.object_cloud.width * goal.object_cloud.height > 0:
         return from_points(cloud_points(goal.object_cloud))
-    vertices = np.array([vector(v) for v in goal.object_mesh.vertices]).reshape(-1, 3)
+    vertices, triangles = mesh_arrays(goal.object_mesh)
     if not np.all(np.isfinite(vertices)):
         raise ValueError('vertices must be finite')
-    triangles = np.array([t.vertex_indices for t in goal.object_mesh.triangles],
-                         dtype=int).reshape(-1, 3)
     return from_mesh(vertices, triangles)
 
 
@@ -211,11 +286,6 @@ def trajectory_message(trajectory) -> JointTrajectory:
             positions=[float(x) for x in q], velocities=[float(x) for x in v],
             time_from_start=Duration(sec=seconds, nanosec=nanoseconds)))
     return msg
-
-
-def invalid_result(reason: str) -> PlanGrasp.Result:
-    """An INVALID_GOAL result with its reason."""
-    return PlanGrasp.Result(error_code=PlanGrasp.Result.INVALID_GOAL, error_msg=reason)
 
 
 def markers(stamp, model: ObjectModel, position, rotation, required_piope, grasp_points,

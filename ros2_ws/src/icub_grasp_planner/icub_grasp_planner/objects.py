@@ -13,7 +13,7 @@ import pathlib
 
 from icub_hand_description import box_vertices, octagonal_prism_vertices, TABLE_I
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import cKDTree, ConvexHull, QhullError
 from scipy.spatial.transform import Rotation
 import trimesh
 
@@ -78,6 +78,30 @@ def from_mesh(vertices, triangles) -> ObjectModel:
         raise ValueError('object mesh triangles index vertices that do not exist')
     convex = bool(trimesh.Trimesh(vertices, triangles, process=False).is_convex)
     return from_points(vertices[np.unique(triangles)], convex=convex)
+
+
+def surface_distance(model: ObjectModel, points, surface_points=(), surface_triangles=()
+                     ) -> np.ndarray:
+    """Distance (N,) m of points (N, 3) m to the object's surface, all in the object frame.
+
+    The surface is the model's hull, plus the triangles (T, 3, 3) m of a non-convex mesh
+    and the points (M, 3) m of a cloud as given (a point in a concavity lies on the mesh,
+    not on its hull; a sparse cloud's hull is its surface).
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    triangles = [model.vertices[model.triangles]]
+    if len(surface_triangles):
+        triangles.append(np.asarray(surface_triangles, dtype=float).reshape(-1, 3, 3))
+    triangles = np.concatenate(triangles)
+    pairs = np.repeat(points, len(triangles), axis=0)
+    closest = trimesh.triangles.closest_point(np.tile(triangles, (len(points), 1, 1)), pairs)
+    # A degenerate triangle of a given mesh has no closest point (NaN): it is skipped.
+    distance = np.nan_to_num(np.linalg.norm(closest - pairs, axis=-1), nan=np.inf)
+    distance = distance.reshape(len(points), -1).min(axis=1)
+    if len(surface_points):
+        cloud = np.asarray(surface_points, dtype=float).reshape(-1, 3)
+        distance = np.minimum(distance, cKDTree(cloud).query(points)[0])
+    return distance
 
 
 def load_mesh_file(path) -> tuple[np.ndarray, np.ndarray]:

@@ -92,6 +92,7 @@ class GraspProblem(Problem):
         self.margin_offsets = margin_offsets(np.abs(self.offsets).max(axis=0),
                                              config.margin_scale, config.margin_resolution)
         self.margin_weight = config.margin_weight
+        self.best = None       # _BestSoFar of every population evaluated
         self.theta0_fingers = [i for i, c in enumerate(simulator.chains)
                                if c.finger.theta0_motor is not None]
         n_fingers = len(simulator.chains)
@@ -150,6 +151,29 @@ class GraspProblem(Problem):
         out['F'] = objective[:, None]
         out['G'] = constraint[:, None]
         out['coverage'] = outcome.stable.mean(axis=-1)
+        self._keep_best(np.atleast_2d(x), outcome, objective, constraint)
+
+    def _keep_best(self, x, outcome, objective, constraint) -> None:
+        """Remember the best individual's samples, so a plan ends without simulating it again.
+
+        Best as pymoo ranks a single objective: least violation, then least objective.
+        """
+        violation = np.maximum(constraint, 0.0)
+        i = int(np.lexsort((objective, violation))[0])
+        rank = (float(violation[i]), float(objective[i]))
+        if self.best is None or rank < self.best.rank:
+            self.best = _BestSoFar(rank, x[i].copy(), outcome.stable[i].copy(),
+                                   outcome.contacts[i].copy())
+
+
+@dataclass(frozen=True)
+class _BestSoFar:
+    """The best individual evaluated: its rank, x (n_var,), stable (S,), contacts (S, F, 3)."""
+
+    rank: tuple
+    x: np.ndarray
+    stable: np.ndarray
+    contacts: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -256,11 +280,21 @@ def plan(hand: HandDescription, simulator: TouchSimulator, grasp_points, offsets
     """Optimise the template for the PIOPE samples offsets (S, 3) m, eqs. (16), (17).
 
     grasp_points (F, 3) m in the object frame, in hand.finger_names order.
-    should_stop() is checked after every generation (cancel); the wall-clock
-    time_budget ends the search with TIMEOUT and the best feasible candidate so far.
+    should_stop() (cancel) and the wall-clock time_budget are checked between the
+    chunks of every simulation, so either ends the search within one chunk, at any
+    sample count: a cancel with CANCELED, a spent budget with TIMEOUT and the best
+    candidate so far.
     """
     started = time.monotonic()
-    problem = GraspProblem(simulator, grasp_points, offsets, config, interrupt=should_stop)
+    deadline = started + config.time_budget
+    canceled = False
+
+    def interrupt() -> bool:
+        nonlocal canceled
+        canceled = should_stop()
+        return canceled or time.monotonic() > deadline
+
+    problem = GraspProblem(simulator, grasp_points, offsets, config, interrupt=interrupt)
     status, reference_cost, stall, generation, algorithm = None, np.inf, 0, 0, None
     try:
         algorithm = GA(pop_size=config.population_size, eliminate_duplicates=True,
@@ -286,11 +320,11 @@ def plan(hand: HandDescription, simulator: TouchSimulator, grasp_points, offsets
             if should_stop():
                 status = PlanStatus.CANCELED
                 break
-            if time.monotonic() - started > config.time_budget:
+            if time.monotonic() > deadline:
                 status = PlanStatus.TIMEOUT
                 break
     except Interrupted:
-        status = PlanStatus.CANCELED
+        status = PlanStatus.CANCELED if canceled else PlanStatus.TIMEOUT
     problem.interrupt = None
     has_best = algorithm is not None and algorithm.opt is not None and len(algorithm.opt) > 0
     n_fingers, n_samples = len(simulator.chains), problem.offsets.shape[0]
@@ -299,11 +333,14 @@ def plan(hand: HandDescription, simulator: TouchSimulator, grasp_points, offsets
         if status is None:
             status = PlanStatus.SUCCESS if float(best.CV[0]) <= 0.0 else PlanStatus.INFEASIBLE
         theta0, alpha, beta = (v[0] for v in problem.decode(best.X))
-        outcome = problem.outcome(best.X[None])
+        if problem.best is not None and np.array_equal(problem.best.x, best.X):
+            grasped, contacts = problem.best.stable, problem.best.contacts
+        else:
+            outcome = problem.outcome(best.X[None])
+            grasped, contacts = outcome.stable[0], outcome.contacts[0]
         nominal = simulator.simulate(theta0[None], alpha[None], beta[None], np.zeros((1, 3)))
-        error = np.linalg.norm(outcome.contacts[0] - problem.grasp_points, axis=-1)
+        error = np.linalg.norm(contacts - problem.grasp_points, axis=-1)
         mean_error = float(np.mean(np.where(np.isfinite(error), error, NO_CONTACT_ERROR)))
-        grasped, contacts = outcome.stable[0], outcome.contacts[0]
         nominal_contacts = nominal.contacts[0, 0]
         trajectory = motor_trajectory(hand, simulator, theta0, alpha, beta, config)
     else:

@@ -1,5 +1,7 @@
 """PIOPE sampling (eq. 15): object offsets over the required uncertainty box."""
 
+import math
+
 import numpy as np
 
 
@@ -21,6 +23,28 @@ def required_piope(localisation, position_control, required=(0.0, 0.0, 0.0)) -> 
     return required if np.any(required > 0.0) else localisation + position_control
 
 
+def _axis_counts(half_widths, resolution: float) -> list[int]:
+    """Grid values per axis of sample_offsets: odd, spanning -e..+e at most resolution apart."""
+    if not (np.isfinite(resolution) and resolution > 0.0):
+        raise ValueError(f'sampling resolution must be positive, got {resolution}')
+    # Capped so that absurd ratios (1e300 / 1e-300) still give a count, not an overflow.
+    return [1 if half == 0.0 else 2 * math.ceil(min(half / resolution, 1e15) - 1e-9) + 1
+            for half in np.asarray(half_widths, dtype=float).reshape(3)]
+
+
+def sample_count(half_widths, resolution: float) -> int:
+    """How many offsets sample_offsets(half_widths, resolution) gives, without making them."""
+    return math.prod(_axis_counts(half_widths, resolution))
+
+
+def margin_count(half_widths, scale: float, resolution: float) -> int:
+    """An upper bound on len(margin_offsets(...)) (its grid, the required box included)."""
+    if scale <= 1.0:
+        return 0
+    return sample_count(np.asarray(half_widths, dtype=float).reshape(3)
+                        * np.array([scale, scale, 0.0]), resolution)
+
+
 def sample_offsets(half_widths, resolution: float) -> np.ndarray:
     """Grid of object offsets (S, 3) m over the box +-half_widths (3,) m, eq. (15).
 
@@ -29,12 +53,8 @@ def sample_offsets(half_widths, resolution: float) -> np.ndarray:
     centres and the centre; an axis with e = 0 has the single value 0.
     """
     half_widths = np.asarray(half_widths, dtype=float).reshape(3)
-    if not (np.isfinite(resolution) and resolution > 0.0):
-        raise ValueError(f'sampling resolution must be positive, got {resolution}')
-    axes = []
-    for half in half_widths:
-        count = 1 if half == 0.0 else 2 * int(np.ceil(half / resolution - 1e-9)) + 1
-        axes.append(np.linspace(-half, half, count))
+    axes = [np.linspace(-half, half, count)
+            for half, count in zip(half_widths, _axis_counts(half_widths, resolution))]
     grid = np.meshgrid(*axes, indexing='ij')
     return np.stack([g.ravel() for g in grid], axis=-1)
 

@@ -1,15 +1,18 @@
 """The PlanGrasp action server (/plan_grasp): goal -> conversions -> core -> result.
 
-Busy policy: one plan at a time; a goal that arrives while another is planning is
-rejected (the reason is logged), so a client never waits on a hidden queue. The
-GA runs in the execute callback of a ReentrantCallbackGroup under a
-MultiThreadedExecutor, so feedback, cancel and new goal requests are served while
-it runs; cancel is checked after every generation.
+Every goal is accepted and a goal that cannot be planned ends ABORTED with the reason
+in its result (as nav2's servers do), because a client of a rejected goal learns
+nothing but the rejection. Busy policy: one plan at a time; a goal that arrives while
+another is planning ends at once with BUSY, so a client never waits on a hidden queue.
+The GA runs in the execute callback of a ReentrantCallbackGroup under a
+MultiThreadedExecutor, so feedback, cancel and new goal requests are served while it
+runs; cancel and the time budget are checked between the chunks of every simulation.
 """
 
 from collections import OrderedDict
 import dataclasses
 import threading
+import traceback
 
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_hand_description import load_hand
@@ -26,7 +29,8 @@ from visualization_msgs.msg import MarkerArray
 
 from icub_grasp_planner import conversions
 from icub_grasp_planner.optimiser import plan, PlannerConfig, PlanStatus
-from icub_grasp_planner.piope import required_piope, sample_offsets
+from icub_grasp_planner.piope import sample_offsets
+from icub_grasp_planner.reach import reach_shortfall
 from icub_grasp_planner.template import template_points
 from icub_grasp_planner.touch_sim import quaternion_matrix, TouchConfig, TouchSimulator
 
@@ -60,7 +64,15 @@ PARAMETERS = {
     'margin_resolution': (0.003, 'spacing of the margin samples, m'),
     'margin_weight': (3.0, 'cost factor per share of margin samples not grasped, '
                            "dimensionless; 0 = the paper's objective"),
+    'max_samples': (20000, 'most PIOPE samples (margin samples included) one goal may ask '
+                           'for; a goal over it is INVALID_GOAL'),
+    'max_object_points': (100000, 'most object_cloud points, or mesh vertices or triangles, '
+                                  'of one goal'),
+    'max_time_budget': (120.0, 'largest time_budget a goal may ask for, s'),
+    'grasp_point_tolerance': (0.01, "largest distance of a grasp point to the object's "
+                                    'surface, m'),
 }
+_LIMITS = ('max_samples', 'max_object_points', 'max_time_budget', 'grasp_point_tolerance')
 
 
 def check_parameter(name, value) -> str | None:
@@ -71,6 +83,8 @@ def check_parameter(name, value) -> str | None:
     elif name in ('population_size', 'max_generations', 'template_steps',
                   'trajectory_points') and value < 2:
         return f'{name} must be at least 2'
+    elif name in ('max_samples', 'max_object_points', 'max_time_budget') and not value > 0:
+        return f'{name} must be positive'
     elif name in PARAMETERS and not isinstance(value, (list, tuple)) and not value >= 0:
         return f'{name} must be non-negative'
     if name == 'velocity_scale' and not 0.0 < value <= 1.0:
@@ -147,17 +161,16 @@ class PlannerNode(Node):
         return planner_config(values, seed=goal.random_seed if goal.random_seed >= 0 else None,
                               time_budget=goal.time_budget)
 
-    def goal_callback(self, goal):
-        """Reject invalid goals and goals that arrive while a plan runs.
+    def limits(self) -> conversions.GoalLimits:
+        """What one goal may ask for, from the node's parameters."""
+        return conversions.GoalLimits(
+            **{name: self._value(name) for name in _LIMITS},
+            default_resolution=self._value('sampling_resolution'),
+            margin_scale=self._value('margin_scale'),
+            margin_resolution=self._value('margin_resolution'))
 
-        An accepted goal holds the busy lock from here until its execute callback ends.
-        """
-        reason = conversions.validate_goal(goal, self.hand.finger_names)
-        if reason is None and not self._busy.acquire(blocking=False):
-            reason = 'planner busy with another goal (one plan at a time); retry later'
-        if reason:
-            self.get_logger().warning(f'rejected PlanGrasp goal: {reason}')
-            return GoalResponse.REJECT
+    def goal_callback(self, goal):
+        """Accept every goal: the execute callback ends a bad one with its reason."""
         return GoalResponse.ACCEPT
 
     def cancel_callback(self, goal_handle):
@@ -165,23 +178,39 @@ class PlannerNode(Node):
         return CancelResponse.ACCEPT
 
     def execute_callback(self, goal_handle):
-        """Plan one goal in this worker thread, with feedback every generation."""
+        """Plan one goal in this worker thread, with feedback every generation.
+
+        Whatever goes wrong ends the goal with a result that says why; the node goes on.
+        """
+        if not self._busy.acquire(blocking=False):
+            return self._refuse(goal_handle, PlanGrasp.Result.BUSY,
+                                'planner busy with another goal (one plan at a time); '
+                                'retry later')
         try:
+            reason = conversions.validate_goal(goal_handle.request, self.hand.finger_names,
+                                               self.limits())
+            if reason:
+                return self._refuse(goal_handle, PlanGrasp.Result.INVALID_GOAL, reason)
             return self._execute(goal_handle)
-        except ValueError as error:
-            # Validation passed, yet the core refused the goal: report it, keep serving.
-            self.get_logger().error(f'PlanGrasp goal failed: {error}')
-            goal_handle.abort()
-            return conversions.invalid_result(str(error))
+        except Exception as error:
+            self.get_logger().error(f'PlanGrasp goal failed: {error!r}\n'
+                                    + traceback.format_exc().rstrip())
+            return self._refuse(goal_handle, PlanGrasp.Result.INTERNAL_ERROR,
+                                f'internal error: {type(error).__name__}: {error}')
         finally:
             self._busy.release()
+
+    def _refuse(self, goal_handle, error_code: int, reason: str) -> PlanGrasp.Result:
+        """End the goal ABORTED with error_code and reason (logged)."""
+        self.get_logger().warning(f'PlanGrasp goal refused: {reason}')
+        if goal_handle.is_active:
+            goal_handle.abort()
+        return PlanGrasp.Result(error_code=error_code, error_msg=reason)
 
     def _execute(self, goal_handle):
         goal = goal_handle.request
         config = self.config(goal)
-        e_r = required_piope(conversions.vector(goal.localisation_uncertainty),
-                             conversions.vector(goal.position_control_uncertainty),
-                             conversions.vector(goal.required_piope))
+        e_r = conversions.goal_piope(goal)
         resolution = goal.sampling_resolution or self._value('sampling_resolution')
         # A successful plan does not depend on the budget (a spent one ends in TIMEOUT).
         key = conversions.cache_key(goal, resolution,
@@ -194,6 +223,9 @@ class PlannerNode(Node):
         position, quaternion = conversions.pose_of(goal)
         rotation = quaternion_matrix(quaternion)
         simulator = TouchSimulator(self.hand, model, position, rotation, config.touch)
+        shortfall = reach_shortfall(simulator.chains, model, position, rotation, e_r)
+        if shortfall is not None:
+            return self._refuse(goal_handle, PlanGrasp.Result.INFEASIBLE, str(shortfall))
         grasp_points = conversions.grasp_points_in_order(goal, self.hand.finger_names)
 
         def on_progress(progress):

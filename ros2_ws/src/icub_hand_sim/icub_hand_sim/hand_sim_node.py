@@ -12,12 +12,13 @@ import dataclasses
 import os
 import threading
 import time
+import traceback
 
 from geometry_msgs.msg import PoseStamped
 from icub_grasp_interfaces.msg import ObjectPoses, TactileArray
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
-from icub_node_runner import run_node
+from icub_node_runner import fail_node, run_node
 from icub_node_runner.readers import reader_node, TopicReader
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 import rclpy
@@ -265,9 +266,9 @@ class HandSimNode(Node):
             with self._lock:
                 self.sim.set_objects(objects)
                 self._close_viewer()
-        except ValueError as error:
-            response.success, response.message = False, str(error)
-            self.get_logger().warning(f'/sim/set_scene refused: {error}')
+        except Exception as error:  # a bad object may fail anywhere in MuJoCo's compiler
+            response.success, response.message = False, str(error) or repr(error)
+            self.get_logger().warning(f'/sim/set_scene refused: {error!r}')
             return response
         response.success = True
         response.message = f'scene with {len(objects)} objects: ' + ', '.join(
@@ -333,6 +334,16 @@ class HandSimNode(Node):
         self._commanded = False
 
     def _run(self) -> None:
+        """The simulation thread; without it the node is of no use, so its death ends it."""
+        try:
+            self._run_periods()
+        except Exception as error:
+            if not self._stop.is_set() and rclpy.ok():
+                self.get_logger().fatal(f'simulation thread failed: {error!r}\n'
+                                        + traceback.format_exc().rstrip())
+                fail_node(self, f'simulation thread failed: {error!r}')
+
+    def _run_periods(self) -> None:
         next_wall = time.monotonic()
         while not self._stop.is_set():
             if not self._running.is_set():
