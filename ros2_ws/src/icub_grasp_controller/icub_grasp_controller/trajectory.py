@@ -7,6 +7,8 @@ import numpy as np
 
 # Positions may exceed a motor's range by this much (rad) from rounding in the planner.
 _RANGE_SLACK = 1e-6
+# The planner sends 40 points; the bound keeps the validation of a hostile goal short.
+MAX_POINTS = 10_000
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,8 @@ class MotorTrajectory:
             indices.append(hand.motor_index(name))
         if len(times) == 0:
             raise ValueError('trajectory.points is empty')
+        if len(times) > MAX_POINTS:
+            raise ValueError(f'trajectory.points: {len(times)} points, more than {MAX_POINTS}')
         if len(positions) != len(times):
             raise ValueError(f'trajectory.points: {len(positions)} positions for '
                              f'{len(times)} times')

@@ -152,7 +152,9 @@ def validate_goal(goal, finger_names, limits: GoalLimits) -> str | None:
                            pose.orientation.w])
     if not np.all(np.isfinite(vector(pose.position))):
         return 'object_pose.pose.position: must be finite'
-    if not np.all(np.isfinite(quaternion)) or abs(np.linalg.norm(quaternion) - 1.0) > 1e-3:
+    with np.errstate(over='ignore'):      # a norm past 1e154 is refused, not warned of
+        norm = np.linalg.norm(quaternion)
+    if not np.all(np.isfinite(quaternion)) or abs(norm - 1.0) > 1e-3:
         return 'object_pose.pose.orientation: must be a finite unit quaternion'
     for name in ('localisation_uncertainty', 'position_control_uncertainty', 'required_piope'):
         value = vector(getattr(goal, name))

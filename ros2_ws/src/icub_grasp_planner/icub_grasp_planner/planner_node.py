@@ -16,7 +16,7 @@ import traceback
 
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_hand_description import load_hand
-from icub_node_runner import run_node
+from icub_node_runner import fail_node, FatalNodeError, run_node
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -192,6 +192,11 @@ class PlannerNode(Node):
             if reason:
                 return self._refuse(goal_handle, PlanGrasp.Result.INVALID_GOAL, reason)
             return self._execute(goal_handle)
+        except FatalNodeError as error:
+            # rclpy's action server would swallow it: end the node by the runner's path.
+            fail_node(self, str(error))
+            return self._refuse(goal_handle, PlanGrasp.Result.INTERNAL_ERROR,
+                                f'planner unusable: {error}')
         except Exception as error:
             self.get_logger().error(f'PlanGrasp goal failed: {error!r}\n'
                                     + traceback.format_exc().rstrip())
