@@ -23,7 +23,7 @@ planner:
     margin_scale: 0.0                # margin box / required PIOPE box (x, y); <= 1 = off (paper)
     margin_resolution: 0.003         # m, spacing of the margin samples
     margin_weight: 3.0               # cost factor per share of margin samples missed; 0 = paper
-    max_samples: 20000               # most PIOPE samples per goal, margin included
+    max_samples: 5000                # most PIOPE samples per goal, margin included
     max_object_points: 100000        # most cloud points, or mesh vertices or triangles, per goal
     max_time_budget: 120.0           # s, the largest time_budget a goal may ask for
     grasp_point_tolerance: 0.01      # m, largest grasp-point distance to the object's surface

@@ -250,7 +250,7 @@ def cache_key(goal, resolution: float, settings: str) -> str:
 
 
 def _points(array) -> list:
-    return [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in np.reshape(array, (-1, 3))]
+    return [Point(x=x, y=y, z=z) for x, y, z in np.reshape(array, (-1, 3)).astype(float).tolist()]
 
 
 def result_message(result: PlanResult, required_piope, from_cache=False) -> PlanGrasp.Result:
@@ -268,9 +268,12 @@ def result_message(result: PlanResult, required_piope, from_cache=False) -> Plan
     msg.piope_coverage = float(result.coverage)
     msg.required_piope = _vector3(required_piope)
     msg.predicted_contacts = _points(np.nan_to_num(result.nominal_contacts))
-    msg.sample_offsets = _points(result.sample_offsets)
-    msg.sample_grasped = [bool(v) for v in result.sample_grasped]
-    msg.sample_contacts = _points(np.nan_to_num(result.sample_contacts))
+    # A canceled plan, or one without a candidate, predicts nothing, and its per-sample
+    # lists (up to max_samples long) would take longer to build than a cancel may.
+    if result.status is not PlanStatus.CANCELED and result.trajectory is not None:
+        msg.sample_offsets = _points(result.sample_offsets)
+        msg.sample_grasped = [bool(v) for v in result.sample_grasped]
+        msg.sample_contacts = _points(np.nan_to_num(result.sample_contacts))
     msg.evaluations = int(result.evaluations)
     msg.planning_time = float(result.planning_time)
     msg.from_cache = bool(from_cache)

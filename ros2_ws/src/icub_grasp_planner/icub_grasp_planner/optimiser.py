@@ -282,17 +282,22 @@ def plan(hand: HandDescription, simulator: TouchSimulator, grasp_points, offsets
     grasp_points (F, 3) m in the object frame, in hand.finger_names order.
     should_stop() (cancel) and the wall-clock time_budget are checked between the
     chunks of every simulation, so either ends the search within one chunk, at any
-    sample count: a cancel with CANCELED, a spent budget with TIMEOUT and the best
-    candidate so far.
+    sample count: a cancel with CANCELED, a budget about to be spent with TIMEOUT and
+    the best candidate so far.
     """
     started = time.monotonic()
     deadline = started + config.time_budget
-    canceled = False
+    canceled, last_check = False, started
 
     def interrupt() -> bool:
-        nonlocal canceled
+        # Stop before a chunk that would end past the deadline: the time since the last
+        # check (a chunk, or more) estimates the next chunk's.
+        nonlocal canceled, last_check
+        now = time.monotonic()
         canceled = should_stop()
-        return canceled or time.monotonic() > deadline
+        overrun = now + (now - last_check) > deadline
+        last_check = now
+        return canceled or overrun
 
     problem = GraspProblem(simulator, grasp_points, offsets, config, interrupt=interrupt)
     status, reference_cost, stall, generation, algorithm = None, np.inf, 0, 0, None

@@ -12,6 +12,7 @@ runs; cancel and the time budget are checked between the chunks of every simulat
 from collections import OrderedDict
 import dataclasses
 import threading
+import time
 import traceback
 
 from icub_grasp_interfaces.action import PlanGrasp
@@ -64,7 +65,7 @@ PARAMETERS = {
     'margin_resolution': (0.003, 'spacing of the margin samples, m'),
     'margin_weight': (3.0, 'cost factor per share of margin samples not grasped, '
                            "dimensionless; 0 = the paper's objective"),
-    'max_samples': (20000, 'most PIOPE samples (margin samples included) one goal may ask '
+    'max_samples': (5000, 'most PIOPE samples (margin samples included) one goal may ask '
                            'for; a goal over it is INVALID_GOAL'),
     'max_object_points': (100000, 'most object_cloud points, or mesh vertices or triangles, '
                                   'of one goal'),
@@ -134,6 +135,7 @@ class PlannerNode(Node):
         for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         self._busy = threading.Lock()
+        self._stopping = threading.Event()   # ends a running plan when the node stops
         self._cache = OrderedDict()          # successful plans, least recently used first
         # Latched: RViz (or a test) that subscribes later still gets the last plan.
         self._markers = self.create_publisher(
@@ -182,6 +184,7 @@ class PlannerNode(Node):
 
         Whatever goes wrong ends the goal with a result that says why; the node goes on.
         """
+        started = time.monotonic()
         if not self._busy.acquire(blocking=False):
             return self._refuse(goal_handle, PlanGrasp.Result.BUSY,
                                 'planner busy with another goal (one plan at a time); '
@@ -191,7 +194,7 @@ class PlannerNode(Node):
                                                self.limits())
             if reason:
                 return self._refuse(goal_handle, PlanGrasp.Result.INVALID_GOAL, reason)
-            return self._execute(goal_handle)
+            return self._execute(goal_handle, started)
         except FatalNodeError as error:
             # rclpy's action server would swallow it: end the node by the runner's path.
             fail_node(self, str(error))
@@ -212,7 +215,7 @@ class PlannerNode(Node):
             goal_handle.abort()
         return PlanGrasp.Result(error_code=error_code, error_msg=reason)
 
-    def _execute(self, goal_handle):
+    def _execute(self, goal_handle, started: float):
         goal = goal_handle.request
         config = self.config(goal)
         e_r = conversions.goal_piope(goal)
@@ -232,14 +235,19 @@ class PlannerNode(Node):
         if shortfall is not None:
             return self._refuse(goal_handle, PlanGrasp.Result.INFEASIBLE, str(shortfall))
         grasp_points = conversions.grasp_points_in_order(goal, self.hand.finger_names)
+        offsets = sample_offsets(e_r, resolution)
+        # The budget counts from the goal's start, validation and set-up included.
+        config = dataclasses.replace(config, time_budget=max(
+            0.0, config.time_budget - (time.monotonic() - started)))
 
         def on_progress(progress):
             goal_handle.publish_feedback(PlanGrasp.Feedback(
                 generation=progress.generation, evaluations=progress.evaluations,
                 best_cost=progress.best_cost, best_coverage=progress.best_coverage))
 
-        result = plan(self.hand, simulator, grasp_points, sample_offsets(e_r, resolution), config,
-                      should_stop=lambda: goal_handle.is_cancel_requested,
+        result = plan(self.hand, simulator, grasp_points, offsets, config,
+                      should_stop=lambda: (goal_handle.is_cancel_requested
+                                           or self._stopping.is_set()),
                       on_progress=on_progress)
         if result.trajectory is not None:
             self._publish_markers(model, position, rotation, e_r, grasp_points, result,
@@ -259,6 +267,11 @@ class PlannerNode(Node):
         else:
             goal_handle.abort()
         return message
+
+    def destroy_node(self) -> None:
+        """End a running plan (within one chunk of samples), then destroy the node."""
+        self._stopping.set()
+        super().destroy_node()
 
     def _publish_markers(self, model, position, rotation, e_r, grasp_points, result, simulator,
                          config):
