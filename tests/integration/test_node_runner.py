@@ -106,3 +106,28 @@ def test_a_reliable_topic_reader_waits_for_a_sample_and_keeps_it_until_taken(ros
         assert reader.take() is None and reader.wait(0.0) is False
     finally:
         node.destroy_node()
+
+
+def test_the_cached_executor_runs_only_under_the_rclpy_it_was_written_for(ros_domain,
+                                                                           monkeypatch):
+    import icub_node_runner
+    from icub_node_runner.executor import CachedWaitSetExecutor
+    from rclpy.executors import SingleThreadedExecutor
+
+    assert icub_node_runner.rclpy_version().startswith('7.1.')
+    executor = icub_node_runner.default_executor()
+    assert isinstance(executor, CachedWaitSetExecutor)
+    executor.shutdown()
+    monkeypatch.setattr(icub_node_runner, 'rclpy_version', lambda: '9.0.0')
+    executor = icub_node_runner.default_executor()
+    assert type(executor) is SingleThreadedExecutor
+    executor.shutdown()
+
+
+def test_a_fatal_fault_from_another_thread_ends_the_node_with_exit_code_1(launch):
+    process = launch.script(PROBE, arguments=['fatal-from-thread'])
+    assert process.wait(timeout=20.0) == 1, process.log_text()
+    launch.processes.remove(process)      # its exit code 1 is the point, not a failure
+    log = process.log_text()
+    assert 'node unusable, ending it: probe worker failed' in log
+    assert 'run_node returned' not in log

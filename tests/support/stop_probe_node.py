@@ -7,14 +7,16 @@ Behaviours (the first argument):
                              one logs that spinning went on, then sends SIGINT
   flood                      publishes JointState to itself at 1 kHz until stopped
   bad-parameter              the node's constructor raises ValueError
+  fatal-from-thread          a worker thread of the node reports a fatal fault
 Every run that ends prints 'run_node returned'.
 """
 
 import os
 import signal
 import sys
+import threading
 
-from icub_node_runner import run_node
+from icub_node_runner import fail_node, run_node
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -30,6 +32,8 @@ class StopProbeNode(Node):
         self._argument = argument
         self._ticks = 0
         self._received = 0
+        if behaviour == 'fatal-from-thread':
+            threading.Timer(0.2, lambda: fail_node(self, 'probe worker failed')).start()
         if behaviour == 'flood':
             self._publisher = self.create_publisher(JointState, '/stop_probe/flood', 10)
             self.create_subscription(JointState, '/stop_probe/flood', self._on_flood, 10)

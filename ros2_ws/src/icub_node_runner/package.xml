@@ -7,6 +7,7 @@
   <maintainer email="maintainers@icub-grasp.example.org">icub-grasp maintainers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rclpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
