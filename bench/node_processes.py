@@ -10,7 +10,7 @@ import signal
 import subprocess
 
 from ament_index_python.packages import get_package_prefix
-from icub_grasp_demos.local_domain import local_domain
+from icub_node_runner.local_domain import local_domain
 
 STOP_TIMEOUT_S = 10.0   # s after SIGINT before SIGKILL
 

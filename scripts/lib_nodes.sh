@@ -24,11 +24,11 @@ _log() { printf '[%s] %s\n' "${JOB_NAME:-nodes}" "$*" >&2; }
 
 _demos_config() { echo "$ICUB_ROOT/ros2_ws/install/icub_grasp_demos/share/icub_grasp_demos/config/$1"; }
 
-# Reserve a domain id (icub_grasp_demos.local_domain: through domain_coordinator, held
+# Reserve a domain id (icub_node_runner.local_domain: through domain_coordinator, held
 # by a co-process for as long as this script runs, its stale shared-memory ports
 # removed); ids are tried from 71 up, away from the ids people pick by hand.
 _reserve_domain() {
-  coproc DOMAIN_HOLDER { exec "$ICUB_ROOT/scripts/run" python -m icub_grasp_demos.local_domain; }
+  coproc DOMAIN_HOLDER { exec "$ICUB_ROOT/scripts/run" python -m icub_node_runner.local_domain; }
   DOMAIN_HOLDER_PID=$DOMAIN_HOLDER_PID
   local domain=''
   read -r -t 60 domain <&"${DOMAIN_HOLDER[0]}" || true

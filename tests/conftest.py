@@ -11,7 +11,7 @@ os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
 import harness  # noqa: E402
-from icub_grasp_demos.local_domain import local_domain  # noqa: E402
+from icub_node_runner.local_domain import local_domain  # noqa: E402
 import rclpy  # noqa: E402
 
 

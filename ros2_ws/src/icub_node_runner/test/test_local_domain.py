@@ -1,4 +1,4 @@
-from icub_grasp_demos.local_domain import clear_port_files, DOMAIN_GAIN, PORT_BASE, port_files
+from icub_node_runner.local_domain import clear_port_files, DOMAIN_GAIN, PORT_BASE, port_files
 
 
 def test_only_the_domains_own_port_files_are_cleared(tmp_path):

@@ -8,7 +8,7 @@ the domain then waits for its nodes in vain. The domain is reserved machine-wide
 through domain_coordinator, so no other cooperating job is on it, and the files of
 its ports are removed before the job's participants are created.
 
-Shell scripts hold a domain with `python -m icub_grasp_demos.local_domain`: it prints
+Shell scripts hold a domain with `python -m icub_node_runner.local_domain`: it prints
 the id and keeps it reserved until its standard input closes.
 """
 
