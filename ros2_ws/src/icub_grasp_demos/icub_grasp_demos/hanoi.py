@@ -5,12 +5,13 @@ Blocks are numbered 0 (smallest) .. n-1 (largest); pegs 0, 1, 2 are the table po
 
 from dataclasses import dataclass
 
+from icub_hand_description import HANOI_BLOCKS
 import numpy as np
 
 from icub_grasp_demos.poses import Pose, tilt_angle
 
-# Planner presets of the blocks, smallest first (octagonal prisms of graded widths).
-BLOCK_PRESETS = ('hanoi_1', 'hanoi_2', 'hanoi_3', 'hanoi_4')
+# The planner's presets of the blocks, smallest first (the catalogue's names).
+BLOCK_PRESETS = HANOI_BLOCKS
 
 
 @dataclass(frozen=True)

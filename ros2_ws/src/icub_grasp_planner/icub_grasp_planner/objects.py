@@ -11,7 +11,8 @@ already was convex).
 from dataclasses import dataclass
 import pathlib
 
-from icub_hand_description import box_vertices, octagonal_prism_vertices, TABLE_I
+from icub_hand_description import box_vertices, HANOI_BLOCKS, HANOI_HEIGHT, HANOI_WIDTHS, \
+    octagonal_prism_vertices, TABLE_I
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 from scipy.spatial.transform import Rotation
@@ -131,7 +132,7 @@ class ObjectPreset:
 # The grasp approach: the palm faces the table pitched by p about its y axis, i.e.
 # object x = (cos p, 0, -sin p), y = -y, z = -(sin p, 0, cos p) in the palm frame.
 # Only so can this hand's long thumb (85.8 mm from the palm when straight) oppose
-# index and middle: the search below found pads facing each other along the object's
+# index and middle: the search below finds pads facing each other along the object's
 # x axis at 30-40 deg of pitch, none with the palm level (see the package README).
 def grasp_orientation(pitch_deg: float) -> tuple[float, float, float, float]:
     """The object's orientation (x, y, z, w) in the palm frame for a palm pitch (deg)."""
@@ -141,23 +142,21 @@ def grasp_orientation(pitch_deg: float) -> tuple[float, float, float, float]:
 
 GRASP_PITCH = 40.0                               # deg, the blocks' (the cube's: below)
 GRASP_ORIENTATION = grasp_orientation(GRASP_PITCH)
-HANOI_WIDTHS = (0.034, 0.040, 0.046, 0.052)      # m, smallest first
-HANOI_HEIGHT = 0.030                             # m
 FINGER_NAMES = ('thumb', 'index', 'middle')
 
 # Width (m) -> palm pitch (deg), nominal object centre (palm frame, m) and desired
 # grasp points (object frame, m; thumb on the -x face, index and middle on the +x
-# face). The blocks' were found by a search over the fingers' pad postures
-# (free-motion coupling) for pads that face each other across the width within 35 deg,
-# at one height a quarter of the block's height above its centre, with the thumb
-# between index and middle. The 46 mm centre lies between those of 40 and 52 mm: the
-# search's own pick, 8 mm nearer the palm, left the middle finger short of the block at
-# the far end of the PIOPE (coverage 0.89). The cube keeps its centre but is grasped
-# at 25 deg, which ties with 30 deg for the largest planned actual PIOPE measured in
-# MuJoCo (Experiment B; 1,058 mm^2 against 872 at 40 deg; docs/measurements.md):
-# lifted far on the thumb's side, it no longer turns out of the middle finger. There
-# the thumb, at the end of its opposition joint, lands 7 mm to the index's side at
-# mid-height: its point is there.
+# face). The blocks' come from a search over the fingers' pad postures (free-motion
+# coupling) for pads that face each other across the width within 35 deg, at one
+# height a quarter of the block's height above its centre, with the thumb between
+# index and middle. The 46 mm block's centre lies between those of 40 and 52 mm:
+# nearer the palm, the middle finger falls short of the block at the far end of the
+# PIOPE (coverage 0.89). The cube is grasped at 25 deg: of the pitches 20-40 deg in
+# MuJoCo (Experiment B), 25 and 30 deg give the largest planned actual PIOPE (1,058
+# mm^2 at 25 deg on the 1 mm grid, 872 at 40), because the cube, lifted far on the
+# thumb's side, does not turn out of the middle finger; at 25 deg the baseline's
+# region is the smaller. The thumb, at the end of its opposition joint, lands 7 mm to
+# the index's side at mid-height, so the cube's thumb point is there.
 _OPPOSED_GRASPS = {
     0.030: (25.0, (0.0321, -0.0165, 0.0603),
             ((-0.0150, 0.0070, 0.0000), (0.0156, 0.0090, 0.0075), (0.0143, -0.0090, 0.0075))),
@@ -198,7 +197,7 @@ def preset(name: str) -> ObjectPreset:
         size = TABLE_I['cube']
         return _preset(name, box_vertices([size['width']] * 2 + [size['height']]), 'box',
                        size['width'], size['height'], size['required_piope'])
-    hanoi = {f'hanoi_{i + 1}': w for i, w in enumerate(HANOI_WIDTHS)}
+    hanoi = dict(zip(HANOI_BLOCKS, HANOI_WIDTHS))
     if name == 'octagon' or name in hanoi:
         size = TABLE_I['octagon']
         width = size['width'] if name == 'octagon' else hanoi[name]
@@ -208,4 +207,4 @@ def preset(name: str) -> ObjectPreset:
     raise ValueError(f'unknown object preset {name!r}; known: {", ".join(PRESET_NAMES)}')
 
 
-PRESET_NAMES = ('cube', 'octagon') + tuple(f'hanoi_{i + 1}' for i in range(len(HANOI_WIDTHS)))
+PRESET_NAMES = ('cube', 'octagon') + HANOI_BLOCKS

@@ -1,4 +1,6 @@
-"""Shapes of the objects the hand grasps, shared by the planner and the simulator.
+"""The objects the hand grasps, their sizes and shapes: the one catalogue.
+
+The simulator's scenes, the planner's presets and the demos read the sizes here.
 
 Object frame: origin at the centre of the object, z along its height (up when it
 stands on the table). The octagonal prism has its flats facing +-x and +-y.
@@ -11,6 +13,11 @@ TABLE_I = {
     'cube': {'width': 0.030, 'height': 0.030, 'required_piope': (0.006, 0.004, 0.005)},
     'octagon': {'width': 0.040, 'height': 0.030, 'required_piope': (0.008, 0.006, 0.005)},
 }
+# The Towers of Hanoi blocks (paper sec. VI-E): regular octagonal prisms of graded
+# widths across flats (m), smallest first, named hanoi_1 .. hanoi_4 in that order.
+HANOI_WIDTHS = (0.034, 0.040, 0.046, 0.052)
+HANOI_HEIGHT = 0.030                                     # m
+HANOI_BLOCKS = tuple(f'hanoi_{i + 1}' for i in range(len(HANOI_WIDTHS)))
 
 
 def box_vertices(size) -> np.ndarray:

@@ -7,17 +7,13 @@ world frame (z up, table top at z = 0); quaternions are (x, y, z, w) as in ROS.
 from dataclasses import dataclass
 import math
 
-from icub_hand_description import TABLE_I
+from icub_hand_description import HANOI_HEIGHT, HANOI_WIDTHS, TABLE_I
 import numpy as np
 
 SHAPES = ('box', 'octagonal_prism', 'mesh')
 
 # Wood (SceneObject.msg: mass 0 means this density).
 DEFAULT_DENSITY = 500.0  # kg/m^3
-
-# Tower of Hanoi blocks: regular octagonal prisms, widths across flats (m), 30 mm high.
-HANOI_WIDTHS = (0.034, 0.040, 0.046, 0.052)
-HANOI_HEIGHT = 0.030
 
 
 @dataclass(frozen=True)
