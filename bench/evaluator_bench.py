@@ -17,15 +17,15 @@ import argparse
 import json
 import os
 import pathlib
-import subprocess
 import sys
+import tempfile
 import threading
 import time
 
-from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_hand_description import load_hand
-from node_processes import own_domain, process_tree_cpu_ticks, stop_node
+from icub_node_runner.launcher import Launcher, node_config
+from icub_node_runner.local_domain import own_domain
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -33,7 +33,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
-PACKAGE = 'icub_contact_evaluator'
+PACKAGE, EXECUTABLE = 'icub_contact_evaluator', 'contact_evaluator_node'
 ECHO_NODE = pathlib.Path(__file__).parent.parent / 'tests' / 'support' / 'interface_echo_node.py'
 ECHO_IN, ECHO_OUT = '/echo_in/TactileArray', '/echo_out/TactileArray'
 
@@ -94,10 +94,14 @@ class Streams:
         self.tactile.publish(msg)
 
 
-def measure(command: list[str], baseline: bool, options) -> tuple[np.ndarray, float]:
-    """Start command, stream at options.rate; latencies (ms) and the process tree's CPU %."""
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                               start_new_session=True)
+def measure(start, baseline: bool, options) -> tuple[np.ndarray, float]:
+    """Start a node (start(launcher)), stream at options.rate; latencies (ms), its CPU %."""
+    with tempfile.TemporaryDirectory() as folder:
+        launcher = Launcher(folder)
+        return _measure(launcher, start(launcher), baseline, options)
+
+
+def _measure(launcher, process, baseline: bool, options) -> tuple[np.ndarray, float]:
     rclpy.init()
     streams = Streams(baseline)
     executor = SingleThreadedExecutor()
@@ -119,24 +123,25 @@ def measure(command: list[str], baseline: bool, options) -> tuple[np.ndarray, fl
         deadline = time.monotonic() + 30.0
         while not streams.received.is_set():
             if time.monotonic() > deadline:
-                sys.exit(f'evaluator_bench: no output from {command[-1]} within 30 s')
+                sys.exit(f'evaluator_bench: no output from {process.name} within 30 s')
             stream_for(period)
         stream_for(options.warmup)
         streams.recording = True
-        ticks, wall = process_tree_cpu_ticks(process.pid), time.monotonic()
+        ticks, wall = process.cpu_ticks(), time.monotonic()
         stream_for(options.duration)
         time.sleep(0.1)
         streams.recording = False
-        ticks = process_tree_cpu_ticks(process.pid) - ticks
+        ticks = process.cpu_ticks() - ticks
         wall = time.monotonic() - wall
     finally:
-        stop_node(process)
+        launcher.stop_all()
         executor.shutdown(timeout_sec=2.0)
         spinner.join(timeout=2.0)
         streams.node.destroy_node()
         rclpy.try_shutdown()
     if process.returncode != 0:
-        sys.exit(f'evaluator_bench: {command[0]} exited with {process.returncode}')
+        sys.exit(f'evaluator_bench: {process.name} exited with {process.returncode}:\n'
+                 f'{process.log_text()}')
     return (np.array(streams.latencies_ns) * 1e-6,
             100.0 * ticks / os.sysconf('SC_CLK_TCK') / wall)
 
@@ -159,15 +164,13 @@ def main():
     options = parser.parse_args()
     with own_domain():
         if options.baseline:
-            latencies_ms, cpu = measure([sys.executable, str(ECHO_NODE)], True, options)
+            latencies_ms, cpu = measure(lambda launcher: launcher.script(ECHO_NODE), True,
+                                        options)
             print(f'evaluator_bench: transport baseline (echo relay): '
                   f'{json.dumps(summary(latencies_ms, cpu))}')
-        executable = pathlib.Path(get_package_prefix(PACKAGE)) / 'lib' / PACKAGE / (
-            'contact_evaluator_node')
-        config = pathlib.Path(get_package_share_directory(PACKAGE)) / 'config' / (
-            'contact_evaluator.yaml')
-        latencies_ms, cpu = measure([str(executable), '--ros-args', '--params-file',
-                                     str(config), '-p', 'use_sim_time:=false'], False, options)
+        latencies_ms, cpu = measure(lambda launcher: launcher.node(
+            PACKAGE, EXECUTABLE, {'use_sim_time': False},
+            params_files=[node_config(PACKAGE, EXECUTABLE)]), False, options)
     print(f'evaluator_bench: {latencies_ms.size} contact states at {options.rate} Hz over '
           f'{options.duration} s; latency max {latencies_ms.max():.3f} ms')
     print(json.dumps(summary(latencies_ms, cpu)))

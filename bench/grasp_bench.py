@@ -25,22 +25,15 @@ from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_grasp_planner.conversions import goal_from_preset
 from icub_grasp_planner.objects import preset
-from node_processes import own_domain, start_node, stop_node
+from icub_node_runner.launcher import Launcher
+from icub_node_runner.local_domain import own_domain
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from std_srvs.srv import Trigger
-import yaml
 
 TIMINGS = re.compile(r'touch_s=([0-9.]+) grasp_s=([0-9.]+)')
-
-
-def start(folder: pathlib.Path, package: str, executable: str, parameters: dict):
-    """A node process with parameters, logging to folder/<executable>.log."""
-    params = folder / f'{executable}.yaml'
-    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
-    return start_node(folder, package, executable, [params])
 
 
 def wait(future, timeout: float):
@@ -81,17 +74,17 @@ def bench_object(node, folder: pathlib.Path, name: str, rtf: float) -> tuple[dic
     # the scene files stand the object at the world origin
     base, orientation = target.palm_pose([0.0, 0.0, target.height / 2.0])
     scene = 'scene_cube' if name == 'cube' else 'scene_octagon'
-    processes = [
-        start(folder, 'icub_hand_sim', 'hand_sim_node', {
-            'use_sim_time': True, 'real_time_factor': rtf, 'lockstep': True,
-            'initial_scene': scene, 'initial_base_position': base.tolist(),
-            'initial_base_orientation': list(orientation)}),
-        start(folder, 'icub_contact_evaluator', 'contact_evaluator_node',
-              {'use_sim_time': True}),
-        start(folder, 'icub_grasp_controller', 'grasp_controller_node', {'use_sim_time': True}),
-        start(folder, 'icub_grasp_planner', 'planner_node', {'use_sim_time': True}),
-    ]
-    try:
+    (folder / name).mkdir()
+    launcher = Launcher(folder / name)
+    launcher.node('icub_hand_sim', 'hand_sim_node', {
+        'use_sim_time': True, 'real_time_factor': rtf, 'lockstep': True,
+        'initial_scene': scene, 'initial_base_position': base.tolist(),
+        'initial_base_orientation': list(orientation)})
+    for package, executable in (('icub_contact_evaluator', 'contact_evaluator_node'),
+                                ('icub_grasp_controller', 'grasp_controller_node'),
+                                ('icub_grasp_planner', 'planner_node')):
+        launcher.node(package, executable, {'use_sim_time': True})
+    with launcher:
         contacts = []
         # the evaluator's first contact states can be stale ones, before its inputs flow
         subscription = node.create_subscription(
@@ -125,9 +118,6 @@ def bench_object(node, folder: pathlib.Path, name: str, rtf: float) -> tuple[dic
                            ExecuteGrasp.Goal(strategy=ExecuteGrasp.Goal.BASELINE), 60.0)
         call(node, Trigger, '/grasp_controller/open', 20.0)
         return planned, baseline, round(planning, 2)
-    finally:
-        for process in reversed(processes):
-            stop_node(process)
 
 
 def main():

@@ -22,7 +22,8 @@ import tempfile
 import time
 
 from ament_index_python.packages import get_package_share_directory
-from node_processes import own_domain, process_tree_cpu_ticks, start_node, stop_node
+from icub_node_runner.launcher import Launcher, node_config
+from icub_node_runner.local_domain import own_domain
 import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -47,7 +48,7 @@ def first_clock(node, timeout: float) -> tuple[float, float]:
 
 def cpu_seconds(processes: dict) -> dict[str, float]:
     """CPU time (user + system, s) each of processes {name: Popen} used so far."""
-    return {name: process_tree_cpu_ticks(process.pid) / os.sysconf('SC_CLK_TCK')
+    return {name: process.cpu_ticks() / os.sysconf('SC_CLK_TCK')
             for name, process in processes.items()}
 
 
@@ -83,6 +84,7 @@ def main():
         if arguments.hold:     # free for longer than any window measures
             overrides['hand_sim'] = {'ros__parameters': {'free_run_until_s': 1e9}}
         params_file.write_text(yaml.safe_dump(overrides))
+        launcher = Launcher(folder)
         nodes = {}
         if arguments.loop:
             jobs = pathlib.Path(get_package_share_directory('icub_grasp_demos')) / 'config' \
@@ -90,13 +92,12 @@ def main():
             for package, node in (('icub_hand_sim', 'hand_sim'),
                                   ('icub_contact_evaluator', 'contact_evaluator'),
                                   ('icub_grasp_controller', 'grasp_controller')):
-                own = pathlib.Path(get_package_share_directory(package)) / 'config' \
-                    / f'{node}.yaml'
-                nodes[f'{node}_node'] = start_node(folder, package, f'{node}_node',
-                                                   [own, jobs, params_file])
+                own = node_config(package, f'{node}_node')
+                nodes[f'{node}_node'] = launcher.node(package, f'{node}_node',
+                                                      params_files=[own, jobs, params_file])
         else:
-            nodes['hand_sim_node'] = start_node(folder, 'icub_hand_sim', 'hand_sim_node',
-                                                [params_file])
+            nodes['hand_sim_node'] = launcher.node('icub_hand_sim', 'hand_sim_node',
+                                                   params_files=[params_file])
         rclpy.init()
         node = rclpy.create_node('sim_bench')
         try:
@@ -110,8 +111,8 @@ def main():
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
-            exit_codes = {name: stop_node(process)
-                          for name, process in reversed(list(nodes.items()))}
+            exit_codes = {name.split('#')[0]: code
+                          for name, code in launcher.stop_all().items()}
     factor = (sim1 - sim0) / (wall1 - wall0)
     figures = {'real_time_factor': round(factor, 2),
                'steps_per_second': round(factor / timestep),

@@ -7,5 +7,4 @@
 # Results and node logs: results/experiment_a/<date-time>/ (or $RESULTS_DIR).
 # shellcheck source=scripts/lib_nodes.sh
 source "$(dirname "${BASH_SOURCE[0]}")/lib_nodes.sh"
-nodes_begin experiment_a nodes_experiments.yaml
-nodes_run_client experiment_a "$@"
+nodes_job experiment_a nodes_experiments.yaml experiment_a "$@"

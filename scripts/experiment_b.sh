@@ -7,5 +7,4 @@
 # Results and node logs: results/experiment_b/<date-time>/ (or $RESULTS_DIR).
 # shellcheck source=scripts/lib_nodes.sh
 source "$(dirname "${BASH_SOURCE[0]}")/lib_nodes.sh"
-nodes_begin experiment_b nodes_experiments.yaml
-nodes_run_client experiment_b "$@"
+nodes_job experiment_b nodes_experiments.yaml experiment_b "$@"

@@ -7,5 +7,4 @@
 # Results and node logs: results/hanoi/<date-time>/ (or $RESULTS_DIR).
 # shellcheck source=scripts/lib_nodes.sh
 source "$(dirname "${BASH_SOURCE[0]}")/lib_nodes.sh"
-nodes_begin hanoi nodes_hanoi.yaml
-nodes_run_client hanoi "$@"
+nodes_job hanoi nodes_hanoi.yaml hanoi "$@"

@@ -11,15 +11,15 @@ os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
 import harness  # noqa: E402
-from icub_node_runner.local_domain import local_domain  # noqa: E402
+from icub_node_runner.launcher import Launcher  # noqa: E402
+from icub_node_runner.local_domain import own_domain  # noqa: E402
 import rclpy  # noqa: E402
 
 
 @pytest.fixture(scope='session')
 def ros_domain():
     """A ROS_DOMAIN_ID of this pytest session's own, reserved machine-wide."""
-    with local_domain() as domain:
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
+    with own_domain() as domain:
         rclpy.init()
         try:
             yield domain
@@ -50,7 +50,7 @@ def launch(ros_node, request, tmp_path):
 
     It depends on ros_node so that the test's node outlives the processes.
     """
-    launcher = harness.Launcher(tmp_path)
+    launcher = Launcher(tmp_path)
     yield launcher
     codes = launcher.stop_all()
     failed = getattr(request.node, 'report_call', None)

@@ -1,20 +1,16 @@
-"""Launch-testing-style helpers for plain pytest: node processes and rclpy waits.
+"""Launch-testing-style helpers for plain pytest: the rclpy side (waits, calls, goals).
 
-The launch and launch_testing packages are not installable from PyPI, so this module
-gives the same shape (start, wait until ready, act, check, shut down, check exit
-codes) with subprocesses and an rclpy node spun in a background thread.
+The launch and launch_testing packages are not installable from PyPI: the node
+processes start and stop through icub_node_runner.launcher (the `launch` fixture in
+conftest.py), and the test acts through an rclpy node spun in a background thread.
 """
 
 from dataclasses import dataclass
 import os
 import pathlib
-import signal
-import subprocess
-import sys
 import threading
 import time
 
-from ament_index_python.packages import get_package_prefix
 from icub_grasp_demos.node_client import call_on_executor
 from icub_node_runner.executor import CachedWaitSetExecutor
 from rcl_interfaces.srv import SetParameters
@@ -22,150 +18,10 @@ from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
-import yaml
 
-SIGINT_GRACE_S = 5.0   # launch's escalation: SIGINT, then SIGTERM after 5 s, SIGKILL after 5 s
-SIGTERM_GRACE_S = 5.0
 # A server is "found" once the client has matched it, but the server may not yet have
 # matched the client's response reader, and DDS drops a response sent before that.
 DISCOVERY_SETTLE_S = 0.5
-
-
-class NodeProcess:
-    """One node executable running as a separate process, its output in a log file."""
-
-    def __init__(self, command: list[str], log_path: pathlib.Path, name: str):
-        self.name = name
-        self.command = command
-        self.log_path = log_path
-        self._log = open(log_path, 'wb')
-        env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
-        self._process = subprocess.Popen(
-            command, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            env=env, start_new_session=True)
-        self.returncode: int | None = None
-
-    @property
-    def pid(self) -> int:
-        """Process id."""
-        return self._process.pid
-
-    def alive(self) -> bool:
-        """True while the process runs."""
-        return self._process.poll() is None
-
-    def log_text(self) -> str:
-        """Everything the process printed so far."""
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text(errors='replace')
-
-    def wait_for_log(self, text: str, timeout: float) -> bool:
-        """Wait until text appears in the log; False on time-out or if the process died."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if text in self.log_text():
-                return True
-            if not self.alive():
-                return text in self.log_text()
-            time.sleep(0.05)
-        return False
-
-    def signal(self, signum: int) -> None:
-        """Send a signal to the process."""
-        if self.alive():
-            self._process.send_signal(signum)
-
-    def wait(self, timeout: float) -> int | None:
-        """Wait up to timeout s for the process to end by itself: its exit code, else None."""
-        if self.returncode is None:
-            try:
-                self._process.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                return None
-            self._ended()
-        return self.returncode
-
-    def stop(self) -> int:
-        """SIGINT, escalating to SIGTERM and SIGKILL; return the exit code."""
-        if self.returncode is not None:
-            return self.returncode
-        for signum, grace in ((signal.SIGINT, SIGINT_GRACE_S), (signal.SIGTERM, SIGTERM_GRACE_S)):
-            self.signal(signum)
-            try:
-                self._process.wait(timeout=grace)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-        else:
-            self._process.kill()
-            self._process.wait()
-        return self._ended()
-
-    def _ended(self) -> int:
-        self.returncode = self._process.returncode
-        self._log.close()
-        return self.returncode
-
-
-def write_parameters(path: pathlib.Path, parameters: dict) -> pathlib.Path:
-    """Write parameters as a ROS 2 params file applying to every node."""
-    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
-    return path
-
-
-def executable_path(package: str, executable: str) -> pathlib.Path:
-    """Where colcon installed a package's executable (where `ros2 run` looks)."""
-    path = pathlib.Path(get_package_prefix(package)) / 'lib' / package / executable
-    if not path.exists():
-        raise FileNotFoundError(f'{package}/{executable} is not installed at {path}; '
-                                'run make setup')
-    return path
-
-
-class Launcher:
-    """Starts node processes for one test and stops them all at its end."""
-
-    def __init__(self, workdir: pathlib.Path):
-        self.workdir = workdir
-        self.processes: list[NodeProcess] = []
-
-    def __call__(self, package: str, executable: str, parameters: dict | None = None,
-                 params_file: str | os.PathLike | None = None,
-                 arguments: list[str] | None = None) -> NodeProcess:
-        """Start an installed node executable with parameters."""
-        command = [str(executable_path(package, executable))]
-        return self._start(command, executable, parameters, params_file, arguments)
-
-    def script(self, path: str | os.PathLike, parameters: dict | None = None,
-               arguments: list[str] | None = None) -> NodeProcess:
-        """Start a Python node script (e.g. a test-only node) with parameters."""
-        command = [sys.executable, str(path)]
-        return self._start(command, pathlib.Path(path).stem, parameters, None, arguments)
-
-    def _start(self, command, name, parameters, params_file, arguments) -> NodeProcess:
-        command = list(command) + list(arguments or [])
-        ros_args = []
-        if params_file:
-            ros_args += ['--params-file', str(params_file)]
-        if parameters:
-            index = len(self.processes)
-            params_path = write_parameters(self.workdir / f'{name}_{index}_params.yaml',
-                                           parameters)
-            ros_args += ['--params-file', str(params_path)]
-        if ros_args:
-            command += ['--ros-args'] + ros_args
-        log_path = self.workdir / f'{name}_{len(self.processes)}.log'
-        process = NodeProcess(command, log_path, name)
-        self.processes.append(process)
-        return process
-
-    def stop_all(self) -> dict[str, int]:
-        """Stop every process, last started first; return their exit codes by name."""
-        codes = {}
-        for index, process in reversed(list(enumerate(self.processes))):
-            codes[f'{process.name}#{index}'] = process.stop()
-        return codes
 
 
 class SpinningNode:
@@ -173,8 +29,8 @@ class SpinningNode:
 
     The nodes' executor: the tests make and destroy subscriptions from their own thread
     while it spins (wait_for_message), and rclpy 7.1's SingleThreadedExecutor then may
-    meet a destroyed QoS event handler and end its thread (InvalidHandle, seen in a
-    fresh clone's run on 2026-12-16), after which the node receives nothing.
+    meet a destroyed QoS event handler and end its thread (InvalidHandle), after which
+    the node receives nothing.
     """
 
     def __init__(self, name: str):

@@ -5,13 +5,14 @@ import signal
 import threading
 
 from geometry_msgs.msg import Point, Pose, Vector3
-from harness import call_service, send_goal_and_wait, SIGTERM_GRACE_S, udp_sockets_of, \
-    wait_for_message, wait_until
+from harness import call_service, send_goal_and_wait, udp_sockets_of, wait_for_message, \
+    wait_until
 from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import (ContactState, FingerContact, ObjectPoses, SceneObject,
                                        TactileArray)
 from icub_grasp_demos.node_client import call_on_executor
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
+from icub_node_runner.launcher import SIGTERM_GRACE_S
 import pytest
 from rclpy.action import ActionClient
 from rclpy.task import Future

@@ -7,11 +7,12 @@ import threading
 import time
 
 from geometry_msgs.msg import PoseStamped, Vector3
-from harness import assert_parameter_cases, call_service, collect_messages, executable_path, \
-    wait_for_message, wait_until, write_parameters
+from harness import assert_parameter_cases, call_service, collect_messages, wait_for_message, \
+    wait_until
 from icub_grasp_interfaces.msg import ObjectPoses, SceneObject, TactileArray
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
+from icub_node_runner.launcher import executable_path, write_parameters
 import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data

@@ -7,7 +7,8 @@ import subprocess
 import sys
 import time
 
-from harness import SIGINT_GRACE_S, wait_until
+from harness import wait_until
+from icub_node_runner.launcher import SIGINT_GRACE_S
 import pytest
 
 DELIVERY_S = 0.3   # s (wall): ample for a local delivery

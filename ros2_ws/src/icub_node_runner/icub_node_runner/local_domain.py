@@ -8,11 +8,14 @@ the domain then waits for its nodes in vain. The domain is reserved machine-wide
 through domain_coordinator, so no other cooperating job is on it, and the files of
 its ports are removed before the job's participants are created.
 
-Shell scripts hold a domain with `python -m icub_node_runner.local_domain`: it prints
-the id and keeps it reserved until its standard input closes.
+`own_domain()` also sets it in os.environ for the processes started from then on (the
+launcher, the benches, the integration tests). A shell script can hold a domain with
+`python -m icub_node_runner.local_domain`: it prints the id and keeps it reserved until
+its standard input closes.
 """
 
 from contextlib import contextmanager
+import os
 import pathlib
 import re
 import sys
@@ -61,6 +64,15 @@ def local_domain(preferred=None):
         selector = lambda: next(ids)  # noqa: E731
     with domain_coordinator.domain_id(selector=selector) as domain:
         clear_port_files(domain)
+        yield domain
+
+
+@contextmanager
+def own_domain(preferred=None):
+    """local_domain, set in os.environ (ROS_DOMAIN_ID, shared-memory-only DDS) while held."""
+    os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'SHM'
+    with local_domain(preferred) as domain:
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
         yield domain
 
 
