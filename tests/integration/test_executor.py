@@ -302,9 +302,9 @@ def test_an_event_handler_destroyed_after_its_event_is_ready_is_skipped(cached_s
 def test_an_action_client_destroyed_while_still_listed_is_skipped(cached_spin):
     # ActionClient.destroy() destroys its handle, then removes the client from its node:
     # in between, an executor in another thread may rebuild its wait set with the client
-    # still listed (a fresh clone's tests on 2026-12-16: RCLError 'action client pointer
-    # is invalid' while counting its entities, which ended the spinning thread). rclpy
-    # 7.1's own executor adds such a waitable to its wait set all the same.
+    # still listed. Counting its entities then raises RCLError 'action client pointer is
+    # invalid', which would end the spinning thread; this executor skips it. rclpy 7.1's
+    # own executor adds such a waitable to its wait set all the same.
     node, executor = cached_spin
     client = ActionClient(node, ExecuteGrasp, 'executor_test_destroyed_client')
     executor.spin_once(timeout_sec=0.01)
@@ -319,11 +319,11 @@ def test_an_action_client_destroyed_while_still_listed_is_skipped(cached_spin):
 
 
 def test_subscriptions_made_and_destroyed_from_another_thread_while_it_spins(cached_spin):
-    # A client that reads through a subscription made for one message (as the demo
-    # client did): subscribe, destroy, again, from its main thread while the executor
-    # waits on the node's entities in its own. rclpy 7.1's own executor meets the race
-    # of the event-handler cases above here (each subscription has QoS event handlers):
-    # in a fresh clone's tests on 2026-12-16 its thread ended and no sample arrived.
+    # A client that reads through a subscription made for one message (as the tests'
+    # wait_for_message does): subscribe, destroy, again, from its main thread while the
+    # executor waits on the node's entities in its own. rclpy 7.1's own executor meets
+    # the race of the event-handler cases above here (each subscription has QoS event
+    # handlers): its thread can end, after which no sample arrives.
     node, executor = cached_spin
     publisher = node.create_publisher(String, 'executor_test_churn', 10)
     node.create_timer(0.005, lambda: publisher.publish(String(data='sample')))

@@ -231,8 +231,8 @@ def rig(ros_node, launch):
                             parameters={'use_sim_time': True}),
         # contacts_timeout as the jobs set it (nodes_experiments.yaml): at real-time factor
         # 1 on a loaded machine the evaluator can fall a few periods behind the lock-stepped
-        # simulator; with the default 0.18 s a fresh clone on 2026-12-16 stopped in HOLD
-        # during the lift ('no /hand/contacts for 0.200 s')
+        # simulator, and with the default 0.18 s the controller can stop in HOLD during
+        # the lift ('no /hand/contacts for 0.200 s')
         'controller': launch('icub_grasp_controller', 'grasp_controller_node',
                              parameters={'use_sim_time': True, 'contacts_timeout': 0.5}),
     }
@@ -241,9 +241,9 @@ def rig(ros_node, launch):
     assert wait_for_message(ros_node, ContactState, '/hand/contacts', timeout=30.0,
                             predicate=lambda m: not m.stale and m.header.stamp.sec >= 1)
     # as the scripted rig does: the controller accepts a goal only once it has the motor
-    # states, which its first command shows. Contacts flowing do not show it: in fresh
-    # clones on 2026-12-16 (a slow machine) the first goal was rejected with 'no
-    # /hand/motor_states received yet' while the evaluator's contacts already flowed.
+    # states, which its first command shows. Contacts flowing do not show it: on a slow
+    # machine the evaluator's contacts can flow while a goal is still rejected with 'no
+    # /hand/motor_states received yet'.
     assert wait_for_message(ros_node, Float64MultiArray, '/hand/position_commands',
                             timeout=30.0, qos=10) is not None
     client = ActionClient(ros_node, ExecuteGrasp, '/execute_grasp')

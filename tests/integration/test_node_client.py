@@ -86,7 +86,7 @@ def test_a_recording_from_a_past_start_keeps_the_samples_taken_since(ros_node):
 
 def test_a_late_recording_keeps_its_window_after_more_than_2_s_of_samples(ros_node):
     # A client that lagged took 3 s of samples at once before its recording began: the
-    # hold's first samples must still be there (a Hanoi move once judged a hold on none).
+    # hold's first samples must still be there, or a Hanoi move judges a hold on none.
     with _client_with_clock_at_5_s(ros_node, 'test_lagging_client') as (client, poses):
         stamps = [5.0 + 0.02 * k for k in range(151)]
         for seconds in stamps:

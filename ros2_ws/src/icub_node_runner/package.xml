@@ -3,7 +3,7 @@
 <package format="3">
   <name>icub_node_runner</name>
   <version>0.1.0</version>
-  <description>The one main loop of the icub-grasp nodes: spin until SIGINT or SIGTERM, end with exit code 0, never turn a signal into a crash.</description>
+  <description>What sits under the icub-grasp nodes: the one main loop (spin until SIGINT or SIGTERM, end with exit code 0, never turn a signal into a crash), its executor and readers, the launcher that starts and stops nodes, and per-job ROS domains.</description>
   <maintainer email="maintainers@icub-grasp.example.org">icub-grasp maintainers</maintainer>
   <license>BSD-3-Clause</license>
 

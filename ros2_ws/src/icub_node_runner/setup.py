@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='icub-grasp maintainers',
     maintainer_email='maintainers@icub-grasp.example.org',
-    description='The one main loop of the icub-grasp nodes (signals end it with exit code 0).',
+    description='Main loop, executor and readers of the icub-grasp nodes; launcher; ROS domains.',
     license='BSD-3-Clause',
     entry_points={'console_scripts': []},
 )

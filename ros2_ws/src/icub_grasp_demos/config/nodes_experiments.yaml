@@ -11,7 +11,7 @@ hand_sim:
     clock_period_s: 0.02               # s of sim time between /clock messages
     position_error_m: [0.0, 0.0, 0.0]  # m, e_p half-widths: none in Experiments A and B
     base_linear_speed: 0.2             # m/s, stand-in arm (acceleration as hand_sim.yaml:
-                                       # the lift's 1 m/s^2 is what the holds were judged at)
+                                       # the holds' criteria are set for the lift's 1 m/s^2)
     base_angular_speed: 2.0            # rad/s: the approach turns the open hand by 0.7 rad
     base_angular_acceleration: 10.0    # rad/s^2
     seed: 1
@@ -40,12 +40,13 @@ planner:
     # The margin term (beyond the paper's objective): among candidates that grasp the
     # whole required PIOPE the GA prefers the one that also grasps the table plane
     # around it, out to 3.5 times the required box; it searches 8 stalled generations
-    # (4 alone). Cube, seed 1: actual PIOPE 741 -> 835 mm^2 (Experiment B), plans take
-    # about 3 s instead of 0.5 s.
+    # (4 alone). It widens the actual PIOPE measured in Experiment B (cube at 40 deg,
+    # seed 1: 835 mm^2 against 741 without it) at the cost of planning time (1.3 / 2.1 s
+    # for cube / octagon against 0.26 / 0.24 s: docs/benchmarks.md).
     margin_scale: 3.5
     margin_weight: 3.0
     stall_generations: 8
-    # A wall-clock budget a slow machine cannot spend (the nodes' default is 10 s;
-    # 2026-12-16's machine took 10.4 s for the cube and got the GA's best so far):
-    # the jobs plan alike on every machine, in 1.6-2.4 s on a normal day.
+    # A wall-clock budget no machine spends, so that the jobs plan alike on every machine:
+    # at the nodes' default of 10 s a machine six times slower than a quiet one stops the
+    # cube's GA early and gets its best so far.
     time_budget: 60.0

@@ -36,12 +36,13 @@ planner:
     # The margin term (beyond the paper's objective): among candidates that grasp the
     # whole required PIOPE the GA prefers the one that also grasps the table plane
     # around it, out to 3.5 times the required box; it searches 8 stalled generations
-    # (4 alone). Cube, seed 1: actual PIOPE 741 -> 835 mm^2 (Experiment B), plans take
-    # about 3 s instead of 0.5 s.
+    # (4 alone). It widens the actual PIOPE measured in Experiment B (cube at 40 deg,
+    # seed 1: 835 mm^2 against 741 without it) at the cost of planning time (1.3 / 2.1 s
+    # for cube / octagon against 0.26 / 0.24 s: docs/benchmarks.md).
     margin_scale: 3.5
     margin_weight: 3.0
     stall_generations: 8
-    # A wall-clock budget a slow machine cannot spend (the nodes' default is 10 s;
-    # 2026-12-16's machine took 10.4 s for the cube and got the GA's best so far):
-    # the jobs plan alike on every machine, in 1.6-2.4 s on a normal day.
+    # A wall-clock budget no machine spends, so that the jobs plan alike on every machine:
+    # at the nodes' default of 10 s a machine six times slower than a quiet one stops the
+    # cube's GA early and gets its best so far.
     time_budget: 60.0

@@ -358,12 +358,12 @@ class Grasper:
         they settled, so waiting for each of its commands changes no physics. hand_sim
         then runs at its own pace, with /clock every free_run_clock_period_s (nothing acts
         at the control rate meanwhile, and every /clock wakes the controller and
-        evaluator), and goes back to lockstep by itself at the end: a client that reacts
-        late to the end of a hold, on cores the free simulator keeps busy, no longer lets
-        it run on. A free run has an end for the same reason: one that lasted from the
-        lift to the open signal let the simulator run more than 10 s of sim time ahead
-        of a starved client in a Hanoi game, which lost the hold's samples. The open,
-        the touch and the grasp act on every period's contacts.
+        evaluator), and goes back to lockstep by itself at the end, so that a client that
+        reacts late to the end of a hold, on cores the free simulator keeps busy, does
+        not let it run on. A free run has an end for the same reason: one lasting from
+        the lift to the open signal can let the simulator run more than 10 s of sim time
+        ahead of a starved client in a Hanoi game, which then loses the hold's samples.
+        The open, the touch and the grasp act on every period's contacts.
         """
         if not self._lockstep:
             return
