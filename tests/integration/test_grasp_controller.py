@@ -111,6 +111,20 @@ def warm_up(client):
     raise TimeoutError('the goal service never answered')
 
 
+def execute_grasp_client(ros_node, timeout: float) -> ActionClient:
+    """The /execute_grasp client once the controller commands, its goal service answering.
+
+    The controller accepts a goal only once it has the motor states, which its first
+    command shows.
+    """
+    assert wait_for_message(ros_node, Float64MultiArray, '/hand/position_commands',
+                            timeout=timeout, qos=10) is not None
+    client = ActionClient(ros_node, ExecuteGrasp, '/execute_grasp')
+    assert client.wait_for_server(timeout_sec=10.0)
+    warm_up(client)
+    return client
+
+
 @pytest.fixture
 def scripted(ros_node, launch):
     # ros_node first: teardown then stops the controller before destroying the test's node
@@ -118,11 +132,7 @@ def scripted(ros_node, launch):
     controller = launch('icub_grasp_controller', 'grasp_controller_node',
                         parameters={'use_sim_time': True})
     assert controller.wait_for_log('grasp_controller ready', timeout=20.0)
-    assert wait_for_message(ros_node, Float64MultiArray, '/hand/position_commands',
-                            timeout=10.0, qos=10) is not None
-    client = ActionClient(ros_node, ExecuteGrasp, '/execute_grasp')
-    assert client.wait_for_server(timeout_sec=10.0)
-    warm_up(client)
+    client = execute_grasp_client(ros_node, timeout=10.0)
     yield hand, controller, client
     hand.close()
 
@@ -240,15 +250,10 @@ def rig(ros_node, launch):
     # the first contact states can be the evaluator's stale ones, before its inputs flow
     assert wait_for_message(ros_node, ContactState, '/hand/contacts', timeout=30.0,
                             predicate=lambda m: not m.stale and m.header.stamp.sec >= 1)
-    # as the scripted rig does: the controller accepts a goal only once it has the motor
-    # states, which its first command shows. Contacts flowing do not show it: on a slow
-    # machine the evaluator's contacts can flow while a goal is still rejected with 'no
-    # /hand/motor_states received yet'.
-    assert wait_for_message(ros_node, Float64MultiArray, '/hand/position_commands',
-                            timeout=30.0, qos=10) is not None
-    client = ActionClient(ros_node, ExecuteGrasp, '/execute_grasp')
-    assert client.wait_for_server(timeout_sec=10.0)
-    warm_up(client)
+    # Contacts flowing do not show that the controller has the motor states: on a slow
+    # machine they can flow while a goal is still rejected with 'no /hand/motor_states
+    # received yet'.
+    client = execute_grasp_client(ros_node, timeout=30.0)
     return processes, client, cube
 
 

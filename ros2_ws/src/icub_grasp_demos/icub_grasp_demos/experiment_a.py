@@ -8,8 +8,6 @@ experiment_a.json and table_ii.md into --results; trials.csv grows by a row as e
 trial ends, so an interrupted run keeps the trials it finished.
 """
 
-import argparse
-import pathlib
 import sys
 import time
 
@@ -22,17 +20,15 @@ from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
 from icub_grasp_demos.protocol import experiment_a_trials, hold_fields, mean_point_distance, \
     OFFSET_LEVELS
-from icub_grasp_demos.report import CsvLog, summarise_trials, table_ii_markdown, write_json
+from icub_grasp_demos.report import CsvLog, job_parser, summarise_trials, table_ii_markdown, \
+    write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
 
 
 def parse_args(argv):
     """Command-line options."""
-    parser = argparse.ArgumentParser(prog='experiment_a', description=__doc__.splitlines()[0])
-    parser.add_argument('--results', type=pathlib.Path, required=True, help='output folder')
-    parser.add_argument('--objects', nargs='+', default=['cube', 'octagon'],
-                        help='planner presets (default: cube octagon)')
+    parser = job_parser('experiment_a', __doc__, objects=True)
     parser.add_argument('--levels', nargs='+', default=list(OFFSET_LEVELS),
                         choices=list(OFFSET_LEVELS), help='offset levels (default: all)')
     parser.add_argument('--trials', type=int, default=4, help='trials per offset level')

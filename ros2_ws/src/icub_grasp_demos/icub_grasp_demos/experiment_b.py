@@ -11,7 +11,6 @@ With --combine it runs nothing: it writes experiment_b.json and the figures of
 earlier runs' results together (one run per strategy, say) into --results.
 """
 
-import argparse
 import csv
 import json
 import pathlib
@@ -27,7 +26,7 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
 from icub_grasp_demos.protocol import grasp_region, grasped_at_edge, grid_cell, region_area
-from icub_grasp_demos.report import CsvLog, plot_piope, write_json
+from icub_grasp_demos.report import CsvLog, job_parser, plot_piope, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
 STRATEGIES = {'planned': ExecuteGrasp.Goal.PLANNED, 'baseline': ExecuteGrasp.Goal.BASELINE}
@@ -37,10 +36,7 @@ RUN_FILE = 'experiment_b_run.json'    # the settings and plans that a resumed ru
 
 def parse_args(argv):
     """Command-line options."""
-    parser = argparse.ArgumentParser(prog='experiment_b', description=__doc__.splitlines()[0])
-    parser.add_argument('--results', type=pathlib.Path, required=True, help='output folder')
-    parser.add_argument('--objects', nargs='+', default=['cube', 'octagon'],
-                        help='planner presets (default: cube octagon)')
+    parser = job_parser('experiment_b', __doc__, objects=True)
     parser.add_argument('--strategies', nargs='+', default=list(STRATEGIES),
                         choices=list(STRATEGIES))
     parser.add_argument('--step', type=float, default=0.001, help='grid spacing, m')

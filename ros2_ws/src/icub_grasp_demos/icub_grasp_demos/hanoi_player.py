@@ -10,7 +10,6 @@ Writes hanoi.json, moves.csv, report.md and snapshots of one grasp into --result
 moves.csv grows by a row as each move ends, so an interrupted game keeps its moves.
 """
 
-import argparse
 import pathlib
 import sys
 import time
@@ -26,7 +25,7 @@ from icub_grasp_demos.hanoi import BLOCK_PRESETS, block_rest_centre, check_place
 from icub_grasp_demos.node_client import NodeClient, NodeError, run
 from icub_grasp_demos.poses import object_in_palm, Pose, yaw_pose
 from icub_grasp_demos.protocol import hold_fields
-from icub_grasp_demos.report import CsvLog, hanoi_markdown, write_json
+from icub_grasp_demos.report import CsvLog, hanoi_markdown, job_parser, write_json
 
 PEGS = np.array([[0.0, -0.13], [0.0, 0.0], [0.0, 0.13]])   # m, world (x, y) of the points
 SAFETY_MARGIN = 0.05          # m between a carried block and the tallest stack
@@ -48,8 +47,7 @@ EXIT_FAILED_MOVE = 2          # exit status: a block dropped, misplaced or out o
 
 def parse_args(argv):
     """Command-line options."""
-    parser = argparse.ArgumentParser(prog='hanoi', description=__doc__.splitlines()[0])
-    parser.add_argument('--results', type=pathlib.Path, required=True, help='output folder')
+    parser = job_parser('hanoi', __doc__)
     parser.add_argument('--games', type=int, default=1, help='games in a row')
     parser.add_argument('--blocks', type=int, default=4, choices=range(1, 5),
                         help='blocks in the tower (the smallest ones)')

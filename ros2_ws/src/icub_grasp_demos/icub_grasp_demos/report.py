@@ -1,5 +1,6 @@
 """Result files: CSV/JSON of every trial, Table II in Markdown, a Fig. 9-style PNG."""
 
+import argparse
 import csv
 import json
 import math
@@ -12,6 +13,16 @@ from icub_grasp_demos.protocol import OFFSET_LEVELS
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the headless backend)
+
+def job_parser(prog: str, doc: str, objects: bool = False) -> argparse.ArgumentParser:
+    """A job's command line: --results (the output folder), and --objects for an experiment."""
+    parser = argparse.ArgumentParser(prog=prog, description=doc.splitlines()[0])
+    parser.add_argument('--results', type=pathlib.Path, required=True, help='output folder')
+    if objects:
+        parser.add_argument('--objects', nargs='+', default=['cube', 'octagon'],
+                            help='planner presets (default: cube octagon)')
+    return parser
+
 
 # Paper Table II: (successes of 4 trials, mean desired-to-actual contact distance mm).
 PAPER_TABLE_II = {
