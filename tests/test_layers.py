@@ -124,3 +124,18 @@ def test_the_walk_sees_each_kind_of_import(tmp_path, monkeypatch):
     assert layer('icub_grasp_demos.test.test_hanoi') == DEMO
     with pytest.raises(KeyError, match='add it to PACKAGE_LAYERS'):
         layer('icub_new_package.core')
+
+
+# The demos are clients of the node graph: of the simulator they may know only its
+# topics, services and parameters, so that they run against a real iCub driver too.
+SIMULATOR_PACKAGES = ('icub_hand_sim',)
+
+
+@pytest.mark.xfail(strict=True, reason='the demos time the stand-in arm with '
+                   'icub_hand_sim.arm_motion.travel_time until hand_sim reports its arrival')
+def test_the_demos_know_the_simulator_only_by_its_interface():
+    wrong = [f'{module_name(path)} line {line}: {module}'
+             for path in SOURCES if module_name(path).startswith('icub_grasp_demos')
+             for line, module in imported_modules(path)
+             if module.split('.')[0] in SIMULATOR_PACKAGES]
+    assert not wrong, wrong
