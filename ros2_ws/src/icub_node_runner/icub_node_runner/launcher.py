@@ -257,8 +257,8 @@ class _Stop(Exception):
 
 
 def _raise_stop(signum, frame):
-    # Once: a Ctrl-C reaches both this process and the script that started it, which
-    # may pass it on.
+    # Once: a second signal (Ctrl-C pressed again, a SIGTERM from a caller that gave up
+    # waiting) must not interrupt the stop it started.
     if not _raise_stop.raised:
         _raise_stop.raised = True
         raise _Stop(signal.Signals(signum).name)
@@ -343,6 +343,11 @@ def run_job(args: argparse.Namespace) -> int:
             # to the terminal as it comes.
             client = subprocess.Popen(nice + args.client, start_new_session=True)
             status = client.wait()
+            if status < 0:                      # ended by a signal: as a shell reports it
+                status = 128 - status
+        except FileNotFoundError as error:     # a node executable is not installed
+            _log(args.job, str(error))
+            status = 2
         except NotReady as error:
             _log(args.job, f'the nodes did not become ready: {error}')
             for process in launcher.processes:
@@ -382,7 +387,10 @@ def main(argv=None) -> int:
     """Console entry: see parse_args."""
     signal.signal(signal.SIGINT, _raise_stop)
     signal.signal(signal.SIGTERM, _raise_stop)
-    return run_job(parse_args(argv))
+    try:
+        return run_job(parse_args(argv))
+    except _Stop:                               # while the domain was being reserved
+        return 130
 
 
 if __name__ == '__main__':

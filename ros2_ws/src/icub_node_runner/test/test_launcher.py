@@ -106,6 +106,7 @@ def job(tmp_path, *arguments):
 
 @pytest.mark.parametrize('ready, client, status', [
     ('', 'import sys; sys.exit(5)', 5),                        # the client's status
+    ('', 'import os, signal; os.kill(os.getpid(), signal.SIGKILL)', 128 + 9),
     ('import sys; sys.exit(1)', 'pass', 4),                    # never ready
     ('import sys; sys.exit(0)', 'import sys; print(sys.argv[1:])', 0),
 ])
@@ -121,6 +122,13 @@ def test_job_exits_with_the_clients_status(tmp_path, ready, client, status):
         assert lines[0] == str(['--results', str(tmp_path), '--level', '1'])
     if status == 4:
         assert '[probe] the nodes did not become ready' in stderr
+
+
+def test_a_node_that_is_not_installed_ends_the_job_with_2(tmp_path):
+    process = job(tmp_path, '--node', 'icub_node_runner/no_such_node', '--', 'true')
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 2, stderr
+    assert 'icub_node_runner/no_such_node is not installed' in stderr
 
 
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
