@@ -94,6 +94,15 @@ def start_planned(machine, t=0.0, **goal_kw):
     machine.start(t, goal)
 
 
+def held_grasp():
+    """A planned grasp run to HOLD on the plain plant: machine, transitions, plant, time."""
+    machine, transitions = make_machine()
+    plant = Plant(CONTACTS)
+    start_planned(machine)
+    t = run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase is Phase.HOLD)
+    return machine, transitions, plant, t
+
+
 def causes(transitions):
     return [(tr.source.name, tr.target.name, tr.cause) for tr in transitions]
 
@@ -204,10 +213,7 @@ def test_no_contacts_at_all_abort():
 
 
 def test_object_lost_during_hold_is_reported_in_the_status():
-    machine, _ = make_machine()
-    plant = Plant(CONTACTS)
-    start_planned(machine)
-    t = run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase is Phase.HOLD)
+    machine, _, plant, t = held_grasp()
     assert machine.take_outcome().success
     plant.present = False
     run(machine, plant, t, 1.0)
@@ -230,10 +236,7 @@ def test_contact_gone_during_grasp_is_not_object_lost_but_times_out():
 
 
 def test_force_above_lost_force_keeps_holding_without_in_contact():
-    machine, _ = make_machine()
-    plant = Plant(CONTACTS)
-    start_planned(machine)
-    t = run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase is Phase.HOLD)
+    machine, _, plant, t = held_grasp()
     for _ in range(50):   # in_contact off, force on: still held
         t = round(t + DT, 9)
         fingers = {n: FingerReading(False, r.tactile_force, 0.0)
@@ -317,10 +320,7 @@ def test_grasp_timeout_holds_when_every_finger_presses_at_its_least_g_d(thumb_fo
 
 
 def test_open_removes_forces_then_returns_to_the_posture():
-    machine, transitions = make_machine()
-    plant = Plant(CONTACTS)
-    start_planned(machine)
-    t = run(machine, plant, 0.0, 10.0, stop=lambda m: m.phase is Phase.HOLD)
+    machine, transitions, plant, t = held_grasp()
     machine.take_outcome()
     accepted, reason = machine.can_accept()
     assert not accepted and reason == 'the hand is not open (phase HOLD); call ~/open first'

@@ -10,12 +10,16 @@ HAND = load_hand()
 CHAINS = finger_chains(HAND)
 
 
+def random_flexions(seed: int, count: int, low: float):
+    """Seeded q1 (count,) in [low, 1.5) and distal motor (count,) in [low, 3) rad; the rng."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(low, 1.5, count), rng.uniform(low, 3.0, count), rng
+
+
 @pytest.mark.parametrize('name', HAND.finger_names)
 def test_forward_kinematics_matches_the_description(name):
     chain = CHAINS[name]
-    rng = np.random.default_rng(0)
-    q1 = rng.uniform(0.0, 1.5, 20)
-    distal = rng.uniform(0.0, 3.0, 20)
+    q1, distal, rng = random_flexions(0, 20, 0.0)
     theta0 = rng.uniform(*chain.finger.theta0_range, 20) if chain.finger.theta0_motor else 0.0
     q = np.stack([q1, distal / 2.0, distal / 2.0], axis=-1)      # iCub's free-motion split
     expected = chain.finger.joint_positions(np.broadcast_to(theta0, q1.shape), q)
@@ -33,9 +37,7 @@ def test_reach_table_spans_the_chain(name):
 @pytest.mark.parametrize('name', HAND.finger_names)
 def test_inverse_kinematics_round_trip(name):
     chain = CHAINS[name]
-    rng = np.random.default_rng(1)
-    q1 = rng.uniform(0.05, 1.5, 50)
-    distal = rng.uniform(0.05, 3.0, 50)
+    q1, distal, _ = random_flexions(1, 50, 0.05)
     theta0 = 0.3 if chain.finger.theta0_motor else 0.0
     tip = chain.joint_positions(theta0, q1, distal)[..., -1, :]
     q1_back, distal_back, reachable = chain.inverse(theta0, tip)
