@@ -6,11 +6,12 @@ import pathlib
 import time
 
 from geometry_msgs.msg import PoseStamped
-from harness import call_service, NodeProcess, send_goal_and_wait, write_parameters
+from harness import call_service, send_goal_and_wait
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_grasp_planner.conversions import goal_from_preset
 from icub_grasp_planner.objects import preset
+from icub_node_runner.launcher import NodeProcess, write_parameters
 import pytest
 from rcl_interfaces.srv import GetParameters
 from rclpy.action import ActionClient
