@@ -106,7 +106,10 @@ def test_an_exception_in_a_callback_is_logged_and_the_node_serves_on(ros_node, t
 def test_a_fatal_fault_ends_the_node_with_exit_code_1(ros_node, tmp_path, name):
     process = _start(tmp_path, name, 'fatal')
     try:
-        NODES[name][3](ros_node, process, 'injected fatal fault')
+        try:
+            NODES[name][3](ros_node, process, 'injected fatal fault')
+        except TimeoutError:
+            pass        # the planner may end before its goal's result reaches the client
         code = process.wait(timeout=15.0)
     finally:
         process.stop()
