@@ -8,7 +8,6 @@ palm commands and the services, which take the simulator's lock.
 """
 
 import array
-import dataclasses
 import os
 import threading
 import time
@@ -18,8 +17,8 @@ from icub_grasp_interfaces.msg import ObjectPoses, TactileArray
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
+from icub_node_runner.parameters import declare, on_change
 from icub_node_runner.readers import reader_node, TopicReader
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -30,88 +29,14 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from icub_hand_sim.conversions import pose_from_msg, pose_to_msg, scene_object_from_msg, stamp
-from icub_hand_sim.mjcf import ModelOptions
 from icub_hand_sim.scene import STANDARD_SCENES
-from icub_hand_sim.simulator import HandSimulator, set_warning_handler, SimConfig
+from icub_hand_sim.parameters import HandSimParameters
+from icub_hand_sim.simulator import HandSimulator, set_warning_handler
 
 COMMAND_TOPIC = '/hand/position_commands'
 LOG_THROTTLE_S = 2.0
 # Falling this far behind the requested pace restarts pacing instead of catching up.
 MAX_PACING_LAG_S = 0.5
-
-# name: (default, description with unit, live). live parameters apply at once;
-# the others are read at start-up (changing them is refused).
-PARAMETERS = {
-    'real_time_factor': (1.0, 'sim seconds per wall second; 0 = as fast as possible', True),
-    'lockstep': (False, 'advance a control period only after a command arrived for it '
-                 '(when /hand/position_commands has a publisher)', True),
-    'lockstep_timeout_s': (1.0, 's of wall time to wait for a command in lockstep', True),
-    'clock_period_s': (0.0, 's of sim time between /clock messages; 0 = every physics step',
-                       True),
-    'free_run_until_s': (0.0, 's of sim time until which the simulator runs free of lockstep, '
-                         'with /clock every free_run_clock_period_s; lockstep and '
-                         'clock_period_s apply again from then on (0 = not free)', True),
-    'free_run_clock_period_s': (0.1, 's of sim time between /clock messages while free of '
-                                'lockstep (free_run_until_s)', True),
-    'paused': (False, 'hold the simulation at the end of its current control period: no '
-               'physics, /clock or sensor messages until false again', True),
-    'position_error_m': ([0.0, 0.0, 0.0], 'm, half-widths (x, y, z) of the uniform error '
-                         'added to every base pose command (e_p)', True),
-    'base_linear_speed': (0.1, 'm/s, speed limit of the stand-in arm', True),
-    'base_angular_speed': (1.0, 'rad/s, angular speed limit of the stand-in arm', True),
-    'base_linear_acceleration': (1.0, 'm/s^2, acceleration limit of the stand-in arm '
-                                 '(trapezoidal speed profile)', True),
-    'base_angular_acceleration': (5.0, 'rad/s^2, angular acceleration limit of the '
-                                  'stand-in arm', True),
-    'seed': (0, 'seed of the tactile noise and of the position error (reset re-seeds)', False),
-    'timestep_s': (0.002, 's, MuJoCo physics timestep', False),
-    'tactile_noise_std': (0.5, '8-bit counts, Gaussian noise of every taxel', False),
-    'tactile_full_scale_force_n': (1.0, 'N on one taxel that reads 255', False),
-    'initial_base_position': ([0.0, 0.0, 0.15], 'm, world position of hand_base at start '
-                              'and after reset', False),
-    'initial_base_orientation': ([1.0, 0.0, 0.0, 0.0], 'quaternion (x, y, z, w) of hand_base '
-                                 'at start; (1, 0, 0, 0) = palm facing down', False),
-    'initial_scene': ('scene', 'standard scene at start: ' + ', '.join(STANDARD_SCENES), False),
-    'viewer': (False, 'open the MuJoCo viewer (only where DISPLAY is set)', False),
-}
-# The stand-in arm's limits: SimConfig fields of the same names, live.
-_ARM_LIMITS = ('base_linear_speed', 'base_angular_speed', 'base_linear_acceleration',
-               'base_angular_acceleration')
-
-
-def _check_parameter(name: str, value) -> str | None:
-    """The reason a parameter value is invalid, or None when it is valid."""
-    if name in ('real_time_factor', 'clock_period_s', 'free_run_until_s',
-                'free_run_clock_period_s') and not value >= 0.0:
-        return f'{name} must be >= 0, got {value}'
-    if name in ('lockstep_timeout_s', *_ARM_LIMITS, 'timestep_s',
-                'tactile_full_scale_force_n') and not value > 0.0:
-        return f'{name} must be > 0, got {value}'
-    if name == 'tactile_noise_std' and not value >= 0.0:
-        return f'{name} must be >= 0, got {value}'
-    if name == 'position_error_m' and (len(value) != 3 or not all(v >= 0.0 for v in value)):
-        return f'{name} must be 3 half-widths >= 0 m, got {list(value)}'
-    if name == 'initial_base_position' and len(value) != 3:
-        return f'{name} must have 3 values, got {list(value)}'
-    if name == 'initial_base_orientation' and (len(value) != 4 or not any(value)):
-        return f'{name} must be a non-zero quaternion (x, y, z, w), got {list(value)}'
-    if name == 'initial_scene' and value not in STANDARD_SCENES:
-        return f'{name} must be one of {", ".join(STANDARD_SCENES)}, got {value!r}'
-    return None
-
-
-def _check_lockstep_clock(lockstep: bool, clock_period_s: float, control_period: float
-                          ) -> str | None:
-    """The reason lockstep with this /clock period would stall, or None.
-
-    In lockstep a period advances only after a command for it, and the controller
-    commands on /clock: a /clock less often than every control period leaves the
-    simulator waiting out lockstep_timeout_s in most periods.
-    """
-    if lockstep and clock_period_s > control_period + 1e-12:
-        return (f'lockstep needs a /clock at least every control period ({control_period:g} '
-                f's), but clock_period_s would be {clock_period_s:g} s')
-    return None
 
 
 class HandSimNode(Node):
@@ -125,30 +50,9 @@ class HandSimNode(Node):
         # several-fold. Messages are stamped with the simulator's time directly.
         if self.get_parameter('use_sim_time').value:
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
-        for name, (default, description, live) in PARAMETERS.items():
-            descriptor = ParameterDescriptor(description=description, read_only=not live)
-            if name == 'real_time_factor':
-                descriptor.floating_point_range = [FloatingPointRange(
-                    from_value=0.0, to_value=1000.0)]
-            self.declare_parameter(name, default, descriptor)
-        values = {name: self.get_parameter(name).value for name in PARAMETERS}
-        for name, value in values.items():
-            reason = _check_parameter(name, value)
-            if reason:
-                raise ValueError(reason)
-        config = SimConfig(
-            model=ModelOptions(timestep=values['timestep_s']),
-            seed=values['seed'], tactile_noise_std=values['tactile_noise_std'],
-            tactile_full_scale_force=values['tactile_full_scale_force_n'],
-            **{name: values[name] for name in _ARM_LIMITS},
-            position_error=tuple(values['position_error_m']),
-            initial_base_position=tuple(values['initial_base_position']),
-            initial_base_quat_xyzw=tuple(values['initial_base_orientation']))
-        reason = _check_lockstep_clock(values['lockstep'], values['clock_period_s'],
-                                       config.control_period)
-        if reason:
-            raise ValueError(reason)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        params = declare(self, HandSimParameters)
+        self._params = params
+        on_change(self, HandSimParameters, lambda: self._params, self._apply_parameters)
         # MuJoCo's default handler would append its warnings to ./MUJOCO_LOG.TXT. The
         # handler holds the logger, not the node: MuJoCo keeps it to the interpreter's
         # end, and a node destroyed that late (after a failed start) crashed the exit.
@@ -156,12 +60,12 @@ class HandSimNode(Node):
         set_warning_handler(lambda message: logger.warning(
             f'MuJoCo: {message}', throttle_duration_sec=LOG_THROTTLE_S))
         self.hand = load_hand()
-        self.sim = HandSimulator(self.hand, config, STANDARD_SCENES[values['initial_scene']])
+        self.sim = HandSimulator(self.hand, params.sim_config(),
+                                 STANDARD_SCENES[params.initial_scene])
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self._live = {name: values[name] for name, spec in PARAMETERS.items() if spec[2]}
         self._running = threading.Event()       # cleared while paused
-        if not values['paused']:
+        if not params.paused:
             self._running.set()
 
         self._clock_pub = self.create_publisher(Clock, '/clock', 10)
@@ -187,44 +91,30 @@ class HandSimNode(Node):
 
         self._clock_msg = Clock()
         self._viewer = None
-        self._viewer_wanted = values['viewer']
+        self._viewer_wanted = params.viewer
         if self._viewer_wanted and not os.environ.get('DISPLAY'):
             self.get_logger().warning('viewer requested but DISPLAY is not set: headless')
             self._viewer_wanted = False
         self._thread = threading.Thread(target=self._run, name='hand_sim', daemon=True)
         self._thread.start()
         self.get_logger().info(
-            f'hand_sim ready: scene {values["initial_scene"]!r}, timestep '
-            f'{self.sim.model.opt.timestep} s, real_time_factor {values["real_time_factor"]}, '
-            f'lockstep {values["lockstep"]}')
+            f'hand_sim ready: scene {params.initial_scene!r}, timestep '
+            f'{self.sim.model.opt.timestep} s, real_time_factor {params.real_time_factor}, '
+            f'lockstep {params.lockstep}')
 
     # Parameters ------------------------------------------------------------------------
 
-    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        for parameter in parameters:
-            if parameter.name not in PARAMETERS:
-                continue
-            reason = _check_parameter(parameter.name, parameter.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        live = dict(self._live)
-        live.update((p.name, p.value) for p in parameters if p.name in live)
-        reason = _check_lockstep_clock(live['lockstep'], live['clock_period_s'],
-                                       self.sim.config.control_period)
-        if reason:
-            return SetParametersResult(successful=False, reason=reason)
-        if live['paused'] != self._live['paused']:
-            self.get_logger().info('paused' if live['paused'] else 'resumed')
-        self._live = live
-        if live['paused']:
+    def _apply_parameters(self, params: HandSimParameters) -> None:
+        """Apply validated live values (the read-only ones cannot have changed)."""
+        if params.paused != self._params.paused:
+            self.get_logger().info('paused' if params.paused else 'resumed')
+        self._params = params
+        if params.paused:
             self._running.clear()
         else:
             self._running.set()
         with self._lock:
-            self.sim.config = dataclasses.replace(
-                self.sim.config, position_error=tuple(self._live['position_error_m']),
-                **{name: self._live[name] for name in _ARM_LIMITS})
-        return SetParametersResult(successful=True)
+            self.sim.config = params.sim_config()
 
     # Commands and services -------------------------------------------------------------
 
@@ -304,7 +194,7 @@ class HandSimNode(Node):
         self._clock_pub.publish(self._clock_msg)
 
     def _running_free(self) -> bool:
-        return self.sim.time < self._live['free_run_until_s']
+        return self.sim.time < self._params.free_run_until_s
 
     def _take_commands_for_period(self) -> None:
         """Apply the position commands held; in lockstep first wait (bounded) for one.
@@ -315,16 +205,16 @@ class HandSimNode(Node):
         this wait. A free run set meanwhile (free_run_until_s) or a stop ends the wait
         within 0.1 s.
         """
-        if self._running_free() or not self._live['lockstep'] or \
+        if self._running_free() or not self._params.lockstep or \
                 self.count_publishers(COMMAND_TOPIC) == 0:
             self._take_position_commands()
             return
-        deadline = time.monotonic() + self._live['lockstep_timeout_s']
+        deadline = time.monotonic() + self._params.lockstep_timeout_s
         while not self._commanded and not self._stop.is_set() and not self._running_free():
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 self.get_logger().warning(
-                    f'lockstep: no command within {self._live["lockstep_timeout_s"]} s; '
+                    f'lockstep: no command within {self._params.lockstep_timeout_s} s; '
                     'continuing with the last one', throttle_duration_sec=LOG_THROTTLE_S)
                 break
             if self._command_reader.wait(min(remaining, 0.1)):
@@ -342,7 +232,8 @@ class HandSimNode(Node):
             self._take_commands_for_period()
             free = self._running_free()
             timestep = self.sim.model.opt.timestep
-            clock_period = self._live['free_run_clock_period_s' if free else 'clock_period_s']
+            clock_period = (self._params.free_run_clock_period_s if free
+                            else self._params.clock_period_s)
             clock_every = max(1, round(clock_period / timestep))
             try:
                 with self._lock:
@@ -364,7 +255,7 @@ class HandSimNode(Node):
                                         throttle_duration_sec=LOG_THROTTLE_S)
                 self._stop.wait(0.1)
                 continue
-            factor = self._live['real_time_factor']
+            factor = self._params.real_time_factor
             if factor > 0.0:
                 next_wall += self.sim.config.control_period / factor
                 delay = next_wall - time.monotonic()
