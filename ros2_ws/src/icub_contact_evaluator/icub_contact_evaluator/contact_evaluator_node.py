@@ -19,17 +19,19 @@ import time
 from ament_index_python.packages import get_package_share_directory
 from icub_contact_evaluator.calibration import (
     calibrate, CalibrationSettings, parameters_yaml, Recording)
-from icub_contact_evaluator.contact import ContactConfig, ContactEstimate, ContactEvaluator
+from icub_contact_evaluator.contact import ContactEstimate, ContactEvaluator
 from icub_contact_evaluator.contact import hall_deviation
 from icub_contact_evaluator.conversions import (
     contact_state_msg, positions_by_name, stamp_to_ns, taxels_from_msg)
 from icub_contact_evaluator.filters import IntervalHandling
+from icub_contact_evaluator.parameters import ContactEvaluatorParameters
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_hand_description import load_hand
+from icub_hand_description.schema import flatten, from_values, specs, to_values
 from icub_node_runner import run_node
+from icub_node_runner.parameters import declare, on_change
 from icub_node_runner.readers import reader_node, TopicReader
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
@@ -42,47 +44,6 @@ import yaml
 
 _LOG_THROTTLE_S = 2.0
 
-# name -> (default, description with unit); the thresholds are per finger in the
-# hand description's finger order.
-_PARAMETERS = {
-    'force_disturbance_thresholds': (
-        [5.0, 5.0, 5.0], 'h_fa per finger (8-bit units): contact when g_fa exceeds it, eq. (21)'),
-    'tactile_force_thresholds': (
-        [8.0, 8.0, 8.0], 'h_sa per finger (8-bit units): contact while g_sa exceeds it '
-        '(steady pressure; an addition to eq. (21))'),
-    'hall_deviation_thresholds': (
-        [0.1, 0.1, 0.1], 'h_sp per finger (rad): contact when g_sp exceeds it, eq. (21)'),
-    'release_fraction': (
-        0.5, 'a detector releases when its signals fall below this fraction of the thresholds'),
-    'debounce_samples': (1, 'consecutive samples above a threshold to switch contact on'),
-    'release_samples': (5, 'consecutive samples below the release level to switch contact off'),
-    'cutoff_frequency_hz': (4.0, 'cut-off (Hz) of the high-pass filter of eq. (19)'),
-    'sample_rate_hz': (50.0, 'nominal tactile sample rate (Hz)'),
-    'interval_tolerance': (
-        0.1, 'fraction of the nominal period treated as jitter; other intervals redesign the '
-        'filter'),
-    'max_sample_interval': (
-        0.1, 'longest tactile interval (s) filtered; a longer gap resets the filter'),
-    'stale_timeout': (
-        0.2, 'joint or motor states older than this (s) before a tactile sample, or no tactile '
-        'sample for this long (node clock), mark the contact state stale'),
-}
-_CONFIG_FIELDS = ('force_disturbance_thresholds', 'tactile_force_thresholds',
-                  'hall_deviation_thresholds', 'release_fraction', 'debounce_samples',
-                  'release_samples', 'cutoff_frequency_hz', 'sample_rate_hz',
-                  'interval_tolerance', 'max_sample_interval')
-
-
-def config_from_values(values: dict, finger_count: int) -> tuple[ContactConfig, float]:
-    """The evaluator config and the stale time-out (s) from parameter values; ValueError."""
-    config = ContactConfig(**{name: values[name] for name in _CONFIG_FIELDS})
-    if config.finger_count != finger_count:
-        raise ValueError(f'force_disturbance_thresholds must have one value per finger '
-                         f'({finger_count}), got {config.finger_count}')
-    stale_timeout = values['stale_timeout']
-    if not (np.isfinite(stale_timeout) and stale_timeout > 0.0):
-        raise ValueError(f'stale_timeout must be positive and finite, got {stale_timeout}')
-    return config, float(stale_timeout)
 
 
 class ContactEvaluatorNode(Node):
@@ -102,11 +63,10 @@ class ContactEvaluatorNode(Node):
             joint for finger in self._fingers for joint in finger.joint_names[1:])
         self._distal_motor_names = tuple(finger.distal_motor for finger in self._fingers)
         self._taxels_per_finger = len(hand.fingertip.taxel_positions)
-        for name, (default, description) in _PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        config, self._stale_timeout = config_from_values(
-            {name: self.get_parameter(name).value for name in _PARAMETERS},
-            len(self._finger_names))
+        parameters = declare(self, ContactEvaluatorParameters)
+        config = parameters.contact_config(len(self._finger_names))
+        self._params = parameters
+        self._stale_timeout = parameters.stale_timeout
         self._evaluator = ContactEvaluator(config)
         self._last_estimate: ContactEstimate | None = None
         self._distal_joints: np.ndarray | None = None     # (F, 2) rad
@@ -116,7 +76,8 @@ class ContactEvaluatorNode(Node):
         self._input_stamps_ns = {'/joint_states': None, '/hand/motor_states': None}
         self._last_tactile_time = None
         self._sample_sink = sample_sink
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        on_change(self, ContactEvaluatorParameters, lambda: self._params,
+                  self._apply_parameters)
         self._publisher = (self.create_publisher(ContactState, '/hand/contacts',
                                                  qos_profile_sensor_data)
                            if publish_contacts else None)
@@ -138,23 +99,17 @@ class ContactEvaluatorNode(Node):
         """Finger order of every published ContactState and recorded sample."""
         return self._finger_names
 
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        if not any(p.name in _PARAMETERS for p in parameters):
-            return SetParametersResult(successful=True)
-        values = {name: self.get_parameter(name).value for name in _PARAMETERS}
-        values.update({p.name: p.value for p in parameters if p.name in _PARAMETERS})
-        try:
-            config, stale_timeout = config_from_values(values, len(self._finger_names))
-        except (ValueError, TypeError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
+    def _apply_parameters(self, parameters: ContactEvaluatorParameters) -> None:
+        """Restart the evaluator with validated new values."""
+        config = parameters.contact_config(len(self._finger_names))
+        self._params = parameters
         self._evaluator = ContactEvaluator(config)
         self._last_estimate = None
-        if stale_timeout != self._stale_timeout:
-            self._stale_timeout = stale_timeout
+        if parameters.stale_timeout != self._stale_timeout:
+            self._stale_timeout = parameters.stale_timeout
             self.destroy_timer(self._watchdog)
-            self._watchdog = self.create_timer(stale_timeout, self._on_watchdog)
+            self._watchdog = self.create_timer(self._stale_timeout, self._on_watchdog)
         self.get_logger().info('parameters changed: contact evaluator restarted')
-        return SetParametersResult(successful=True)
 
     def _late_inputs(self, stamp_ns: int) -> list[str]:
         """Joint and motor topics whose state is missing or stamped far from stamp_ns."""
@@ -312,14 +267,17 @@ def calibrate_main(args=None):
         settings = CalibrationSettings(**{field: getattr(options, field)
                                           for field in _SETTINGS_FIELDS})
         document = yaml.safe_load(pathlib.Path(options.config).read_text())
-        values = {name: default for name, (default, _) in _PARAMETERS.items()}
-        values.update(document.get('contact_evaluator', {}).get('ros__parameters', {}))
+        names = specs(ContactEvaluatorParameters)
+        parameters = from_values(ContactEvaluatorParameters, {
+            name: value for name, value in flatten(
+                document.get('contact_evaluator', {}).get('ros__parameters', {})).items()
+            if name in names})
         hand = load_hand()
-        config, _ = config_from_values(values, len(hand.finger_names))
+        config = parameters.contact_config(len(hand.finger_names))
         if options.recording:
             recording = Recording.load(options.recording)
         else:
-            recording = _record({name: values[name] for name in _PARAMETERS},
+            recording = _record(to_values(parameters),
                                 options.samples, options.timeout, all_args)
             if options.save_recording:
                 recording.save(options.save_recording)

@@ -6,6 +6,8 @@ import yaml
 
 from icub_contact_evaluator.calibration import Recording
 from icub_contact_evaluator.contact_evaluator_node import calibrate_main
+from icub_contact_evaluator.parameters import ContactEvaluatorParameters
+from icub_hand_description.schema import from_values, specs
 from icub_hand_description import load_hand
 
 CONFIG = pathlib.Path(__file__).parent.parent / 'config' / 'contact_evaluator.yaml'
@@ -49,21 +51,21 @@ def test_calibrate_command_reports_errors(tmp_path, capsys, arguments, message):
 
 
 def test_node_parameters_are_validated():
-    from icub_contact_evaluator.contact_evaluator_node import _PARAMETERS, config_from_values
-    values = {name: default for name, (default, _) in _PARAMETERS.items()}
-    config, timeout = config_from_values(values, 3)
-    assert timeout == 0.2 and config.cutoff_frequency_hz == 4.0
+    parameters = from_values(ContactEvaluatorParameters, {})
+    assert parameters.stale_timeout == 0.2
+    assert parameters.contact_config(3).cutoff_frequency_hz == 4.0
     with pytest.raises(ValueError) as error:
-        config_from_values(values | {'stale_timeout': 0.0}, 3)
+        from_values(ContactEvaluatorParameters, {'stale_timeout': 0.0})
     assert str(error.value) == 'stale_timeout must be positive and finite, got 0.0'
-    short = {name: [1.0, 1.0] for name in values if name.endswith('_thresholds')}
+    short = {name: [1.0, 1.0] for name in specs(ContactEvaluatorParameters)
+             if name.endswith('_thresholds')}
     with pytest.raises(ValueError) as error:
-        config_from_values(values | short, 3)
+        from_values(ContactEvaluatorParameters, short).contact_config(3)
     assert str(error.value) == ('force_disturbance_thresholds must have one value per finger '
                                 '(3), got 2')
 
 
 def test_shipped_config_matches_the_declared_defaults():
-    from icub_contact_evaluator.contact_evaluator_node import _PARAMETERS
     shipped = yaml.safe_load(CONFIG.read_text())['contact_evaluator']['ros__parameters']
-    assert shipped == {name: default for name, (default, _) in _PARAMETERS.items()}
+    assert shipped == {name: spec.default
+                       for name, spec in specs(ContactEvaluatorParameters).items()}
