@@ -21,25 +21,22 @@ from icub_grasp_interfaces.action import ExecuteGrasp
 from icub_grasp_interfaces.msg import ContactState
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
+from icub_node_runner.parameters import declare, on_change
 from icub_node_runner.readers import reader_node, TopicReader
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from icub_grasp_controller.baseline import BaselineConfig, CONTACT_MODELS, \
-    default_baseline_config
-from icub_grasp_controller.pid import PidGains
-from icub_grasp_controller.state_machine import ContactReading, ControllerConfig, \
-    FingerReading, GraspStateMachine, Phase, validate_goal
+from icub_grasp_controller.parameters import GraspControllerParameters
+from icub_grasp_controller.state_machine import ContactReading, FingerReading, \
+    GraspStateMachine, Phase, validate_goal
 
 # Period (wall s) of the execute loop's feedback and of the wall-clock guard.
 _WALL_PERIOD = 0.05
@@ -47,76 +44,6 @@ _WALL_PERIOD = 0.05
 # them whose commands wait for the period's contact state (see _on_tick).
 _SENSING_PHASES = (Phase.TOUCH, Phase.GRASP, Phase.HOLD)
 _SYNCED_PHASES = (Phase.TOUCH, Phase.GRASP)
-
-_SCALARS = {
-    # name: (default, description); every value must be finite and > 0 unless listed below
-    'publish_rate_hz': (50.0, 'rate of /hand/position_commands, Hz of the node clock'),
-    'default_hardness': (2.0, 'k_h of eq. (22) when the goal gives 0, rad/s'),
-    'default_touch_timeout': (5.0, 'touch time-out when the goal gives 0, s'),
-    'contact_settle_time': (0.1, 'window after a contact over which max g_sa is taken, s'),
-    'min_closing_speed': (0.1, 'floor of |omega_t| in eq. (22), rad/s'),
-    'desired_force_min': (35.0, 'lower clamp of g_d, 8-bit tactile units (>= 0)'),
-    'desired_force_max': (60.0, 'upper clamp of g_d, 8-bit tactile units'),
-    'thumb_force_ratio': (2.0, "the thumb's g_d over the fingers' (it opposes index and "
-                          'middle together)'),
-    'force_window': (0.2, 'window of the force feedback max(g_sa), s'),
-    'force_tolerance': (10.0, 'shortfall g_d - g_sa that counts as settled, 8-bit tactile units'),
-    'force_settle_time': (0.2, 'time every finger must stay settled for HOLD, s'),
-    'grasp_timeout': (3.0, 'longest GRASP phase, s; then HOLD if every finger is in contact '
-                      'at desired_force_min (thumb: times thumb_force_ratio) or more, else '
-                      'fail'),
-    'lost_debounce': (0.3, 'time with no finger in contact that means object lost, s'),
-    'lost_force': (5.0, 'force feedback that still counts as holding, 8-bit tactile units'),
-    'contacts_timeout': (0.18, 'longest gap between /hand/contacts messages, s of node clock'),
-    'stale_wall_timeout': (1.0, 'longest gap of /hand/contacts or the node clock, wall s'),
-    'sync_wait': (0.1, 'longest wait for the period contact state before commanding, wall s'),
-    'approach_speed': (1.7, 'speed to the trajectory first point, rad/s'),
-    'open_speed': (1.0, 'speed of release and return to the open posture, rad/s'),
-    'open_tolerance': (0.05, 'measured error from the open posture that counts as open, rad'),
-    'open_timeout': (2.0, 'time after the open set-points are reached: open regardless, s'),
-    'open_service_timeout': (10.0, 'longest wait of ~/open for the hand to open, wall s'),
-    'force_pid.kp': (0.0, 'force PID proportional gain, rad per 8-bit unit (>= 0)'),
-    'force_pid.ki': (0.015, 'force PID integral gain, rad per 8-bit unit per s (>= 0)'),
-    'force_pid.kd': (0.0, 'force PID derivative gain, rad s per 8-bit unit (>= 0)'),
-    'force_pid.output_min': (-0.3, 'lowest offset along the closing direction from contact, rad'),
-    'force_pid.output_max': (0.3, 'highest offset along the closing direction from contact, rad'),
-    'baseline.waypoint_timeout': (2.0, 'close_hand time-out per waypoint, s'),
-    'baseline.reached_tolerance': (0.05, 'close_hand waypoint reached within, rad'),
-}
-_MAY_BE_ZERO_OR_NEGATIVE = {'desired_force_min', 'force_pid.kp', 'force_pid.ki', 'force_pid.kd',
-                            'force_pid.output_min', 'force_pid.output_max'}
-
-
-def _config_from(hand, values: dict) -> ControllerConfig:
-    """ControllerConfig from flat parameter values; ValueError naming the bad one."""
-    for name in _SCALARS:
-        value = values[name]
-        if not math.isfinite(value):
-            raise ValueError(f'{name} must be finite, got {value}')
-        if name not in _MAY_BE_ZERO_OR_NEGATIVE and value <= 0.0:
-            raise ValueError(f'{name} must be > 0, got {value}')
-    waypoints = []
-    for motor in hand.motor_names:
-        waypoints.append(list(values[f'baseline.waypoints.{motor}']))
-    if len({len(w) for w in waypoints}) != 1:
-        raise ValueError('baseline.waypoints.<motor> must all have the same length')
-    baseline = BaselineConfig(
-        waypoints=np.array(waypoints, dtype=float).T,
-        velocities=np.array([values[f'baseline.velocities.{m}'] for m in hand.motor_names]),
-        thresholds={f: values[f'baseline.thresholds.{f}'] for f in hand.finger_names},
-        contact_model=values['baseline.contact_model'],
-        waypoint_timeout=values['baseline.waypoint_timeout'],
-        reached_tolerance=values['baseline.reached_tolerance'])
-    posture = list(values['open_posture'])
-    config = ControllerConfig(
-        baseline=baseline,
-        force_pid=PidGains(*(values[f'force_pid.{k}']
-                             for k in ('kp', 'ki', 'kd', 'output_min', 'output_max'))),
-        open_posture=tuple(posture) if posture else None,
-        **{name: values[name] for name in _SCALARS
-           if '.' not in name and name in ControllerConfig.__dataclass_fields__})
-    config.validate(hand)
-    return config
 
 
 class _NextWakeUp:
@@ -141,8 +68,8 @@ class GraspControllerNode(Node):
     def __init__(self):
         super().__init__('grasp_controller')
         self._hand = load_hand()
-        self._declare_parameters()
-        self._config = _config_from(self._hand, self._parameter_values())
+        self._params = declare(self, GraspControllerParameters)
+        self._config = self._params.controller_config(self._hand)
         self._machine = GraspStateMachine(self._hand, self._config,
                                           on_transition=self._on_transition)
         self._contacts = None
@@ -173,51 +100,17 @@ class GraspControllerNode(Node):
         self.create_timer(1.0 / self.get_parameter('publish_rate_hz').value, self._on_tick)
         self.create_timer(_WALL_PERIOD, self._on_wall_guard,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        on_change(self, GraspControllerParameters, lambda: self._params,
+                  self._apply_parameters)
         self._publish_status(self._machine.status)
         self.get_logger().info('grasp_controller ready')
 
-    def _declare_parameters(self) -> None:
-        for name, (default, description) in _SCALARS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        defaults = default_baseline_config(self._hand)
-        self.declare_parameter('open_posture', Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
-            description='open posture (rad) per motor in hand.motor_names order; empty: '
-                        'lower limits, theta0 motors (thumb opposition) kept'))
-        self.declare_parameter('baseline.contact_model', defaults.contact_model,
-                               ParameterDescriptor(description='close_hand contact model: '
-                                                   + ' or '.join(CONTACT_MODELS)))
-        for k, motor in enumerate(self._hand.motor_names):
-            self.declare_parameter(
-                f'baseline.waypoints.{motor}', defaults.waypoints[:, k].tolist(),
-                ParameterDescriptor(description=f'close_hand waypoints of {motor}, rad'))
-            self.declare_parameter(
-                f'baseline.velocities.{motor}', float(defaults.velocities[k]),
-                ParameterDescriptor(description=f'close_hand velocity of {motor}, rad/s'))
-        for finger in self._hand.finger_names:
-            self.declare_parameter(
-                f'baseline.thresholds.{finger}', defaults.thresholds[finger],
-                ParameterDescriptor(description=f'close_hand contact threshold of {finger}: '
-                                    'g_sp rad (springy) or g_sa 8-bit (tactile)'))
-
-    def _parameter_values(self, overrides=()) -> dict:
-        values = {name: param.value for name, param in self._parameters.items()}
-        values.update({p.name: p.value for p in overrides})
-        if values.get('open_posture') is None:
-            values['open_posture'] = []
-        return values
-
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        try:
-            config = _config_from(self._hand, self._parameter_values(parameters))
-        except (ValueError, TypeError, KeyError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        if any(p.name == 'publish_rate_hz' for p in parameters):
-            return SetParametersResult(successful=False,
-                                       reason='publish_rate_hz is read at start-up only')
+    def _apply_parameters(self, parameters: GraspControllerParameters) -> None:
+        """Use validated new values from the next control step on."""
+        config = parameters.controller_config(self._hand)
+        self._params = parameters
         self._config = config
         self._machine.config = config
-        return SetParametersResult(successful=True)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
