@@ -21,26 +21,28 @@ from pathlib import Path
 from icub_grasp_planner.objects import preset
 from icub_grasp_planner.optimiser import plan
 from icub_grasp_planner.piope import sample_offsets
-from icub_grasp_planner.planner_node import PARAMETERS, planner_config
+from icub_grasp_planner.parameters import PlannerParameters
 from icub_grasp_planner.touch_sim import quaternion_matrix, TouchSimulator
 from icub_hand_description import load_hand
+from icub_hand_description.schema import flatten, from_values, specs
 import numpy as np
 import yaml
 
 PREDICTED_EXTENT = 5.0        # x the required PIOPE: the grid of the predicted actual PIOPE
 
 
-def planner_parameters(path: Path | None) -> dict:
+def planner_parameters(path: Path | None) -> PlannerParameters:
     """The planner node's parameter values: its defaults, then a parameters file's.
 
     The file's planner section; names the node does not declare are ignored, as by the
     node.
     """
-    values = {name: default for name, (default, _) in PARAMETERS.items()}
+    values = {}
     if path is not None:
         section = yaml.safe_load(path.read_text())['planner']['ros__parameters']
-        values.update({name: value for name, value in section.items() if name in values})
-    return values
+        values = {name: value for name, value in flatten(section).items()
+                  if name in specs(PlannerParameters)}
+    return from_values(PlannerParameters, values)
 
 
 def predicted_area(simulator, required_piope, result) -> int:
@@ -71,7 +73,7 @@ def main():
                                    quaternion_matrix(item.orientation))
         times, coverage, errors, statuses, areas = [], [], [], [], []
         for seed in range(args.runs):
-            config = planner_config(parameters, seed=seed)
+            config = parameters.planner_config(seed=seed)
             result = plan(hand, simulator, item.grasp_points, offsets, config)
             areas.append(predicted_area(simulator, item.required_piope, result))
             times.append(result.planning_time)

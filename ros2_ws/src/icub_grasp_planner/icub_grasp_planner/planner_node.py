@@ -14,8 +14,7 @@ import threading
 from icub_grasp_interfaces.action import PlanGrasp
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
-import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from icub_node_runner.parameters import declare, on_change
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -26,88 +25,12 @@ from visualization_msgs.msg import MarkerArray
 
 from icub_grasp_planner import conversions
 from icub_grasp_planner.optimiser import plan, PlannerConfig, PlanStatus
+from icub_grasp_planner.parameters import PlannerParameters
 from icub_grasp_planner.piope import required_piope, sample_offsets
 from icub_grasp_planner.template import template_points
-from icub_grasp_planner.touch_sim import quaternion_matrix, TouchConfig, TouchSimulator
+from icub_grasp_planner.touch_sim import quaternion_matrix, TouchSimulator
 
 CACHE_SIZE = 64       # successful plans kept for identical goals
-
-PARAMETERS = {
-    'population_size': (8, 'GA individuals per generation'),
-    'max_generations': (60, 'GA generations at most'),
-    'initial_candidates': (512, 'random candidates screened for the first population'),
-    'mutation_eta': (5.0, 'polynomial mutation distribution index, dimensionless'),
-    'stall_generations': (4, 'feasible generations without improvement before stopping'),
-    'stall_tolerance': (0.02, 'relative cost decrease that counts as improvement'),
-    'seed': (1, 'GA seed used when the goal gives a negative one'),
-    'theta0_thumb_bounds': ([np.radians(70.0), np.radians(90.0)],
-                            'thumb opposition bounds, rad'),
-    'theta0_index_bounds': ([0.0, np.radians(15.0)], 'index abduction bounds, rad'),
-    'alpha_bounds': ([0.045, 0.0648], 'spiral scale bounds (joint 1 to tip), m'),
-    'beta_bounds': ([np.pi / 2, np.radians(120.0)], 'spiral angle bounds, rad'),
-    'sampling_resolution': (0.008, 'default PIOPE grid spacing, m'),
-    'time_budget': (10.0, 'default wall-clock budget of a plan, s'),
-    'normal_angle_limit': (np.radians(60.0), 'largest pad-to-surface normal angle, rad'),
-    'antipodal_friction': (0.0, 'friction coefficient of the optional thumb-fingers '
-                                'antipodal check, dimensionless; 0 = off (paper)'),
-    'template_steps': (20, 'phi samples of the touch-phase simulation'),
-    'phi_end': (np.radians(150.0), 'end of the template range, rad'),
-    'trajectory_points': (40, 'points of the output trajectory'),
-    'velocity_scale': (0.5, 'share of each motor max velocity used, 0-1'),
-    'max_acceleration': (5.0, 'acceleration of the fastest motor, rad/s^2'),
-    'margin_scale': (0.0, 'margin box around the required PIOPE (x, y), as a multiple of it; '
-                          "<= 1 = no margin term (the paper's objective)"),
-    'margin_resolution': (0.003, 'spacing of the margin samples, m'),
-    'margin_weight': (3.0, 'cost factor per share of margin samples not grasped, '
-                           "dimensionless; 0 = the paper's objective"),
-}
-
-
-def check_parameter(name, value) -> str | None:
-    """Why a parameter value is unusable, or None."""
-    if name.endswith('_bounds'):
-        if len(value) != 2 or not value[0] < value[1] or not np.all(np.isfinite(value)):
-            return f'{name} must be [low, high] with low < high'
-    elif name in ('population_size', 'max_generations', 'template_steps',
-                  'trajectory_points') and value < 2:
-        return f'{name} must be at least 2'
-    elif name in PARAMETERS and not isinstance(value, (list, tuple)) and not value >= 0:
-        return f'{name} must be non-negative'
-    if name == 'velocity_scale' and not 0.0 < value <= 1.0:
-        return 'velocity_scale must be in (0, 1]'
-    if name == 'margin_resolution' and not value > 0.0:
-        return 'margin_resolution must be positive'
-    return None
-
-
-def planner_config(values: dict, seed: int | None = None, time_budget: float = 0.0
-                   ) -> PlannerConfig:
-    """The PlannerConfig of the node's parameter values, one for every name of PARAMETERS.
-
-    seed None and time_budget 0 take the values' own.
-    """
-    touch = TouchConfig(phi_end=values['phi_end'], steps=values['template_steps'],
-                        normal_angle_limit=values['normal_angle_limit'],
-                        antipodal_friction=values['antipodal_friction'])
-    return PlannerConfig(
-        population_size=values['population_size'],
-        initial_candidates=values['initial_candidates'],
-        mutation_eta=values['mutation_eta'],
-        max_generations=values['max_generations'],
-        stall_generations=values['stall_generations'],
-        stall_tolerance=values['stall_tolerance'],
-        seed=values['seed'] if seed is None else seed,
-        theta0_bounds={'thumb': tuple(values['theta0_thumb_bounds']),
-                       'index': tuple(values['theta0_index_bounds'])},
-        alpha_bounds=tuple(values['alpha_bounds']),
-        beta_bounds=tuple(values['beta_bounds']),
-        time_budget=time_budget or values['time_budget'],
-        touch=touch, trajectory_points=values['trajectory_points'],
-        velocity_scale=values['velocity_scale'],
-        max_acceleration=values['max_acceleration'],
-        margin_scale=values['margin_scale'],
-        margin_resolution=values['margin_resolution'],
-        margin_weight=values['margin_weight'])
 
 
 class PlannerNode(Node):
@@ -116,9 +39,8 @@ class PlannerNode(Node):
     def __init__(self):
         super().__init__('planner')
         self.hand = load_hand()
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
+        self._params = declare(self, PlannerParameters)
+        on_change(self, PlannerParameters, lambda: self._params, self._apply_parameters)
         self._busy = threading.Lock()
         self._cache = OrderedDict()          # successful plans, least recently used first
         # Latched: RViz (or a test) that subscribes later still gets the last plan.
@@ -131,21 +53,14 @@ class PlannerNode(Node):
             callback_group=ReentrantCallbackGroup())
         self.get_logger().info('planner ready on /plan_grasp')
 
-    def _on_set_parameters(self, parameters):
-        for parameter in parameters:
-            reason = check_parameter(parameter.name, parameter.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
-
-    def _value(self, name):
-        return self.get_parameter(name).value
+    def _apply_parameters(self, parameters: PlannerParameters) -> None:
+        self._params = parameters
 
     def config(self, goal) -> PlannerConfig:
         """The planner configuration for one goal (its seed and budget override ours)."""
-        values = {name: self._value(name) for name in PARAMETERS}
-        return planner_config(values, seed=goal.random_seed if goal.random_seed >= 0 else None,
-                              time_budget=goal.time_budget)
+        return self._params.planner_config(
+            seed=goal.random_seed if goal.random_seed >= 0 else None,
+            time_budget=goal.time_budget)
 
     def goal_callback(self, goal):
         """Reject invalid goals and goals that arrive while a plan runs.
@@ -182,7 +97,7 @@ class PlannerNode(Node):
         e_r = required_piope(conversions.vector(goal.localisation_uncertainty),
                              conversions.vector(goal.position_control_uncertainty),
                              conversions.vector(goal.required_piope))
-        resolution = goal.sampling_resolution or self._value('sampling_resolution')
+        resolution = goal.sampling_resolution or self._params.sampling_resolution
         # A successful plan does not depend on the budget (a spent one ends in TIMEOUT).
         key = conversions.cache_key(goal, resolution,
                                     repr(dataclasses.replace(config, time_budget=0.0)))
