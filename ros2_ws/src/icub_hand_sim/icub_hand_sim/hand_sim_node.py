@@ -28,6 +28,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from icub_hand_sim import pacing
 from icub_hand_sim.conversions import pose_from_msg, pose_to_msg, scene_object_from_msg, stamp
 from icub_hand_sim.scene import STANDARD_SCENES
 from icub_hand_sim.parameters import HandSimParameters
@@ -35,8 +36,6 @@ from icub_hand_sim.simulator import HandSimulator, set_warning_handler
 
 COMMAND_TOPIC = '/hand/position_commands'
 LOG_THROTTLE_S = 2.0
-# Falling this far behind the requested pace restarts pacing instead of catching up.
-MAX_PACING_LAG_S = 0.5
 
 
 class HandSimNode(Node):
@@ -194,7 +193,7 @@ class HandSimNode(Node):
         self._clock_pub.publish(self._clock_msg)
 
     def _running_free(self) -> bool:
-        return self.sim.time < self._params.free_run_until_s
+        return pacing.running_free(self.sim.time, self._params)
 
     def _take_commands_for_period(self) -> None:
         """Apply the position commands held; in lockstep first wait (bounded) for one.
@@ -203,38 +202,35 @@ class HandSimNode(Node):
         lock-stepped period. One taken while the simulator ran free or out of lockstep
         counts: the controller commands on /clock, which the simulator sends only after
         this wait. A free run set meanwhile (free_run_until_s) or a stop ends the wait
-        within 0.1 s.
+        within pacing.COMMAND_POLL_S.
         """
-        if self._running_free() or not self._params.lockstep or \
+        if not pacing.lockstep_applies(self.sim.time, self._params) or \
                 self.count_publishers(COMMAND_TOPIC) == 0:
             self._take_position_commands()
             return
-        deadline = time.monotonic() + self._params.lockstep_timeout_s
+        wait = pacing.CommandWait(time.monotonic(), self._params.lockstep_timeout_s)
         while not self._commanded and not self._stop.is_set() and not self._running_free():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
+            timeout = wait.next_wait(time.monotonic())
+            if timeout is None:
                 self.get_logger().warning(
                     f'lockstep: no command within {self._params.lockstep_timeout_s} s; '
                     'continuing with the last one', throttle_duration_sec=LOG_THROTTLE_S)
                 break
-            if self._command_reader.wait(min(remaining, 0.1)):
+            if self._command_reader.wait(timeout):
                 break
         self._take_position_commands()
         self._commanded = False
 
     def _run(self) -> None:
-        next_wall = time.monotonic()
+        pacer = pacing.Pacer(time.monotonic())
         while not self._stop.is_set():
             if not self._running.is_set():
-                self._running.wait(0.1)             # paused; checks _stop every 0.1 s
-                next_wall = time.monotonic()
+                self._running.wait(pacing.PAUSE_POLL_S)     # paused; checks _stop meanwhile
+                pacer.restart(time.monotonic())
                 continue
             self._take_commands_for_period()
-            free = self._running_free()
-            timestep = self.sim.model.opt.timestep
-            clock_period = (self._params.free_run_clock_period_s if free
-                            else self._params.clock_period_s)
-            clock_every = max(1, round(clock_period / timestep))
+            clock_every = pacing.clock_every(self.sim.time, self._params,
+                                             self.sim.model.opt.timestep)
             try:
                 with self._lock:
                     diverged = self.sim.diverged
@@ -255,16 +251,10 @@ class HandSimNode(Node):
                                         throttle_duration_sec=LOG_THROTTLE_S)
                 self._stop.wait(0.1)
                 continue
-            factor = self._params.real_time_factor
-            if factor > 0.0:
-                next_wall += self.sim.config.control_period / factor
-                delay = next_wall - time.monotonic()
-                if delay > 0.0:
-                    self._stop.wait(delay)
-                elif delay < -MAX_PACING_LAG_S:
-                    next_wall = time.monotonic()
-            else:
-                next_wall = time.monotonic()
+            delay = pacer.delay(time.monotonic(), self.sim.config.control_period,
+                                self._params.real_time_factor)
+            if delay > 0.0:
+                self._stop.wait(delay)
 
     def _sensor_messages(self):
         """JointState (joints), JointState (motors), TactileArray, ObjectPoses, now."""
