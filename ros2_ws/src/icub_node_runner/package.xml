@@ -8,6 +8,9 @@
   <license>BSD-3-Clause</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <!-- icub_node_runner.parameters declares a node's parameters from its schema. -->
+  <exec_depend>icub_hand_description</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
