@@ -91,6 +91,8 @@ class Spec:
     def description(self) -> str:
         """The description with its unit and bounds, as ROS shows it."""
         text = self.info.description
+        if self.key is not None:
+            text = f'{text}: {self.key}'
         if self.info.unit:
             text = f'{self.info.unit}: {text}'
         info = self.info

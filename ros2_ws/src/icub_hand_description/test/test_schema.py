@@ -36,6 +36,7 @@ def test_specs_list_every_ros_parameter_with_its_default_in_field_order():
     assert table['rate_hz'].description == 'Hz: loop rate (> 0)'
     assert table['factor'].description == 'speed-up (in [0, 10])'
     assert table['mode'].description == 'the mode (one of a, b)'
+    assert table['gains.y'].description == 'gain per axis: y (> 0)'
     assert not table['rate_hz'].info.live and table['factor'].info.declare_range
     assert not table['samples'].info.declare_range
 
