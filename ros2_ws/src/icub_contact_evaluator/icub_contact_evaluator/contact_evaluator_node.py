@@ -45,7 +45,6 @@ import yaml
 _LOG_THROTTLE_S = 2.0
 
 
-
 class ContactEvaluatorNode(Node):
     """Publishes per-finger contact once per tactile sample (paper eqs. 18-21).
 
