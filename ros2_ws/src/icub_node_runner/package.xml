@@ -10,7 +10,9 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>domain_coordinator</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <!-- icub_node_runner.parameters declares a node's parameters from its schema. -->
+  <exec_depend>icub_hand_description</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
