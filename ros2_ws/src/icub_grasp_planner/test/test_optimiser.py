@@ -19,7 +19,8 @@ def simulator():
 
 
 def _plan(simulator, **overrides):
-    config = PlannerConfig(**{'max_generations': 6, **overrides})
+    # A budget no loaded machine spends: the generations, not the clock, end these plans.
+    config = PlannerConfig(**{'max_generations': 6, 'time_budget': 600.0, **overrides})
     return plan(HAND, simulator, CUBE.grasp_points, OFFSETS, config)
 
 
@@ -141,8 +142,8 @@ def test_every_preset_is_planned_over_its_whole_piope(name):
     item = preset(name)
     simulator = TouchSimulator(HAND, item.model, item.position,
                                quaternion_matrix(item.orientation))
-    result = plan(HAND, simulator, item.grasp_points,
-                  sample_offsets(item.required_piope, 0.008), PlannerConfig(seed=1))
+    result = plan(HAND, simulator, item.grasp_points, sample_offsets(item.required_piope, 0.008),
+                  PlannerConfig(seed=1, time_budget=600.0))
     assert result.status is PlanStatus.SUCCESS, result.message
     assert result.coverage == 1.0
     assert result.mean_error < 0.012
