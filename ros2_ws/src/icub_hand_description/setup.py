@@ -10,6 +10,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'README.md']),
+        ('share/' + package_name + '/urdf', ['urdf/right_hand.urdf']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -17,5 +18,7 @@ setup(
     maintainer_email='maintainers@icub-grasp.example.org',
     description='The one description of the right iCub hand: geometry, joints, motors, couplings.',
     license='BSD-3-Clause',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [
+        'write_urdf = icub_hand_description.urdf:main',
+    ]},
 )
