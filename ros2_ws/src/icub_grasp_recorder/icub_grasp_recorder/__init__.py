@@ -1,0 +1,1 @@
+"""The graph recorded to a ros2 bag (MCAP) and served live to Foxglove."""
