@@ -43,7 +43,8 @@ GRAPH_TOPICS = {
         'icub_grasp_interfaces/action/ExecuteGrasp_FeedbackMessage',
     '/execute_grasp/_action/status': 'action_msgs/msg/GoalStatusArray',
 }
-SCENE_CHANNELS = ('/scene/transforms', '/scene/hand', '/scene/taxels', '/scene/objects')
+SCENE_CHANNELS = ('/scene/transforms', '/scene/hand', '/scene/taxels', '/scene/objects',
+                  '/scene/desired_forces')
 SUBPROTOCOL = 'foxglove.sdk.v1'
 TACTILE_PERIOD_NS = 20_000_000       # 50 Hz of sim time
 STATUS_SUCCEEDED = 4
@@ -250,6 +251,8 @@ def _check_bridge(foxglove_topics, received):
     assert set(SCENE_CHANNELS) <= set(foxglove_topics)
     missing = [t for t in list(expected_types) + list(SCENE_CHANNELS) if not received.get(t)]
     assert not missing, (missing, {t: len(p) for t, p in received.items()})
+    desired = json.loads(received['/scene/desired_forces'][-1])
+    assert desired['thumb'] == 2 * desired['index'] > 0          # thumb_force_ratio 2
     # a forwarded message decodes, with rosbags, from the schema the server advertised
     channel = foxglove_topics['/joint_states']
     store = get_typestore(Stores.ROS2_JAZZY)

@@ -12,7 +12,9 @@ connects later. Beside them, built from the hand description (scene.py):
   world -> every object;
 - ``/scene/hand`` (foxglove.SceneUpdate): the palm and phalanges as primitives;
 - ``/scene/taxels``: each fingertip's 12 taxels coloured by their 8-bit value;
-- ``/scene/objects``: the objects, drawn from the planner's presets by name.
+- ``/scene/objects``: the objects, drawn from the planner's presets by name;
+- ``/scene/desired_forces`` (JSON): each finger's g_d, read from the controller's
+  ~/status (it states them when the grasp phase starts), 0 once the hand is released.
 
 The scene is sent at ``scene_rate_hz`` (wall clock) and only while a client listens.
 """
@@ -36,10 +38,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from icub_grasp_recorder.definitions import complete_definition, DefinitionError
 from icub_grasp_recorder.recorder_node import _matching_qos, DEFAULT_TOPICS, message_class
-from icub_grasp_recorder.scene import HandScene, Mesh, object_shape, PALM_FRAME, WORLD_FRAME
+from icub_grasp_recorder.scene import (desired_forces, HandScene, Mesh, object_shape,
+                                       PALM_FRAME, SCENE_TOPICS, WORLD_FRAME)
 
 PARAMETERS = {
     'host': ('127.0.0.1', 'address the WebSocket server binds; 0.0.0.0 opens it to the network'),
@@ -51,7 +55,7 @@ PARAMETERS = {
 }
 # Topics the scene is built from, taken from the same serialized messages.
 _SCENE_TYPES = {'/joint_states': JointState, '/sim/object_poses': ObjectPoses,
-                '/hand/tactile': TactileArray}
+                '/hand/tactile': TactileArray, '/grasp_controller/status': String}
 
 
 def _stamp(ns: int) -> Timestamp:
@@ -120,10 +124,13 @@ class FoxgloveBridgeNode(Node):
         self._wanted = list(dict.fromkeys(value['topics']))
         self._server = foxglove.start_server(name='icub-grasp', host=value['host'],
                                              port=value['port'])
-        self._transforms = FrameTransformsChannel('/scene/transforms')
-        self._hand_channel = SceneUpdateChannel('/scene/hand')
-        self._taxel_channel = SceneUpdateChannel('/scene/taxels')
-        self._object_channel = SceneUpdateChannel('/scene/objects')
+        self._transforms = FrameTransformsChannel(SCENE_TOPICS['transforms'])
+        self._hand_channel = SceneUpdateChannel(SCENE_TOPICS['hand'])
+        self._taxel_channel = SceneUpdateChannel(SCENE_TOPICS['taxels'])
+        self._object_channel = SceneUpdateChannel(SCENE_TOPICS['objects'])
+        self._desired_channel = foxglove.Channel(SCENE_TOPICS['desired_forces'], schema={
+            'type': 'object', 'additionalProperties': {'type': 'number'}})
+        self._desired = {name: 0.0 for name in self._scene.hand.finger_names}
         self._hand_sent = 0.0
         self._latched_period = value['latched_period_s']
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -200,6 +207,11 @@ class FoxgloveBridgeNode(Node):
             self._hand_sent = time.monotonic()
         if changed & {'/joint_states', '/sim/object_poses'} and self._transforms.has_sinks():
             self._send_transforms(available, now)
+        if '/grasp_controller/status' in changed:
+            status, _ = self._decoded('/grasp_controller/status')
+            self._desired = desired_forces(status.data, self._desired)
+        if self._desired_channel.has_sinks():
+            self._desired_channel.log(self._desired, log_time=now)
         if '/hand/tactile' in changed and self._taxel_channel.has_sinks():
             tactile, _ = self._decoded('/hand/tactile')
             shapes = self._scene.taxel_primitives(tactile.finger_names, list(tactile.values),

@@ -147,7 +147,8 @@ class RecorderNode(Node):
         with self._lock:
             self._bag.close()
         count = sum(t.message_count for t in self._bag.topics.values())
-        self.get_logger().info(f'bag closed: {self._bag.folder} ({count} messages)')
+        self.get_logger().info(f'bag closed: {self._bag.folder} ({count} messages, '
+                               f'{time.process_time():.2f} s of CPU)')
         super().destroy_node()
 
 

@@ -9,12 +9,17 @@ joint angles of /joint_states.
 """
 
 from dataclasses import dataclass
+import re
 
 from icub_hand_description import HandDescription
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 WORLD_FRAME = 'world'
+# The bridge's channels of the scene, beside the forwarded topics.
+SCENE_TOPICS = {'transforms': '/scene/transforms', 'hand': '/scene/hand',
+                'taxels': '/scene/taxels', 'objects': '/scene/objects',
+                'desired_forces': '/scene/desired_forces'}
 PALM_FRAME = 'palm'
 # Primitives of a phalanx: Foxglove's cylinder stands along z; turned to lie along x.
 _Z_TO_X = Rotation.from_euler('y', np.pi / 2).as_quat()      # (x, y, z, w)
@@ -143,3 +148,22 @@ def object_shape(object_id: str, presets) -> Mesh | Primitive:
                         OBJECT_RGBA)
     return Primitive('sphere', np.zeros(3), _IDENTITY, np.full(3, UNKNOWN_OBJECT_SIZE),
                      OBJECT_RGBA)
+
+
+_DESIRED_FORCE = re.compile(r'(\w+) g_d (-?[\d.]+)')
+_RELEASED_PHASES = ('IDLE', 'OPEN')
+
+
+def desired_forces(status: str, previous: dict) -> dict:
+    """Finger -> g_d (8-bit units) after a controller status "[<FROM> -> ]<PHASE>: <cause>".
+
+    The controller states g_d in the status of the change to GRASP; they hold until the
+    hand is released (IDLE or OPEN: 0 for every finger known so far).
+    """
+    found = {name: float(value) for name, value in _DESIRED_FORCE.findall(status)}
+    if found:
+        return found
+    phase = status.split(':', 1)[0].split('->')[-1].strip()
+    if phase in _RELEASED_PHASES:
+        return {name: 0.0 for name in previous}
+    return dict(previous)

@@ -3,7 +3,8 @@ import pathlib
 from icub_grasp_planner.objects import preset, PRESET_NAMES
 from icub_hand_description import load_hand
 from icub_hand_description.urdf import hand_urdf
-from icub_grasp_recorder.scene import (HandScene, Mesh, object_shape, PALM_FRAME, taxel_rgba,
+from icub_grasp_recorder.scene import (desired_forces, HandScene, Mesh, object_shape, PALM_FRAME,
+                                       taxel_rgba,
                                        UNKNOWN_OBJECT_SIZE, WORLD_FRAME)
 import numpy as np
 import pytest
@@ -81,3 +82,16 @@ def test_objects_are_drawn_from_presets(object_id, vertices):
 def test_an_unknown_object_is_a_small_sphere():
     shape = object_shape('teapot', PRESETS)
     assert shape.kind == 'sphere' and shape.size[0] == UNKNOWN_OBJECT_SIZE
+
+
+@pytest.mark.parametrize('status, previous, expected', [
+    ('TOUCH -> GRASP: every finger in contact; thumb g_d 120.0, index g_d 60.0, middle g_d 60.0',
+     {}, {'thumb': 120.0, 'index': 60.0, 'middle': 60.0}),
+    ('GRASP -> HOLD: forces at g_d - 10 or more for 0.2 s', {'thumb': 120.0},
+     {'thumb': 120.0}),
+    ('HOLD -> OPEN: open requested', {'thumb': 120.0, 'index': 60.0},
+     {'thumb': 0.0, 'index': 0.0}),
+    ('IDLE: ready', {}, {}),
+])
+def test_desired_forces_from_the_controller_status(status, previous, expected):
+    assert desired_forces(status, previous) == expected
