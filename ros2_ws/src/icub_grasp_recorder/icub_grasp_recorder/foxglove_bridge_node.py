@@ -1,10 +1,11 @@
 """foxglove_bridge_node: the graph's streams and a 3D scene of the grasp, live in Foxglove.
 
 A Foxglove WebSocket server (foxglove-sdk), bound to ``host`` (127.0.0.1 by default, so
-nothing outside this machine connects) on ``port``. Every topic of ``topics`` is
-forwarded as it came: serialized CDR on a channel of the same name whose schema is the
-complete ros2msg definition, so Foxglove decodes it as from a ROS 2 bag (its 3D panel
-draws the planner's MarkerArray itself). A latched topic's last message is sent again
+nothing outside this machine connects) on ``port``. Every topic of ``topics`` is taken
+as it came (in batches at ``scene_rate_hz``, see streams.py) and forwarded: serialized
+CDR on a channel of the same name whose schema is the complete ros2msg definition, so
+Foxglove decodes it as from a ROS 2 bag (its 3D panel draws the planner's MarkerArray
+itself). A latched topic's last message is sent again
 every ``latched_period_s``, since the server keeps no history for a client that
 connects later. Beside them, built from the hand description (scene.py):
 
@@ -19,7 +20,6 @@ connects later. Beside them, built from the hand description (scene.py):
 The scene is sent at ``scene_rate_hz`` (wall clock) and only while a client listens.
 """
 
-import threading
 import time
 
 import foxglove
@@ -35,21 +35,22 @@ from icub_node_runner import run_node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from icub_grasp_recorder.definitions import complete_definition, DefinitionError
-from icub_grasp_recorder.recorder_node import _matching_qos, DEFAULT_TOPICS, message_class
+from icub_grasp_recorder.recorder_node import DEFAULT_TOPICS
 from icub_grasp_recorder.scene import (desired_forces, HandScene, Mesh, object_shape,
                                        PALM_FRAME, SCENE_TOPICS, WORLD_FRAME)
+from icub_grasp_recorder.streams import Streams
 
 PARAMETERS = {
     'host': ('127.0.0.1', 'address the WebSocket server binds; 0.0.0.0 opens it to the network'),
     'port': (8765, 'TCP port of the WebSocket server; 0 = any free port (logged)'),
     'topics': (DEFAULT_TOPICS, 'topics forwarded to Foxglove as they came (CDR)'),
-    'scene_rate_hz': (20.0, 'rate of the 3D scene channels, Hz (wall clock)'),
+    'scene_rate_hz': (20.0, 'rate of the 3D scene channels and of the forwarding of held '
+                      'messages, Hz (wall clock)'),
     'latched_period_s': (1.0, "period at which a latched topic's last message is sent again, s"),
     'discovery_period_s': (0.2, 'period of the look-up of publishers, wall s'),
 }
@@ -114,14 +115,11 @@ class FoxgloveBridgeNode(Node):
             raise ValueError(f"port must be 0-65535, got {value['port']}")
         self._scene = HandScene(load_hand())
         self._presets = {name: preset(name).model for name in PRESET_NAMES}
-        self._lock = threading.Lock()
         self._latest = {}                  # scene topic -> (serialized, receive ns)
         self._changed = set()
-        self._latched = {}                 # topic -> (channel, last serialized)
-        self._channels = {}
-        self._streams = {}
-        self._refused = set()
-        self._wanted = list(dict.fromkeys(value['topics']))
+        self._latched = {}                 # latched topic -> its last message, serialized
+        self._channels = {}                # topic -> foxglove.Channel
+        self._streams = Streams(self, value['topics'])
         self._server = foxglove.start_server(name='icub-grasp', host=value['host'],
                                              port=value['port'])
         self._transforms = FrameTransformsChannel(SCENE_TOPICS['transforms'])
@@ -142,50 +140,37 @@ class FoxgloveBridgeNode(Node):
                                f'{self._server.port}')
 
     def _discover(self) -> None:
-        missing = [t for t in self._wanted if t not in self._streams
-                   and t not in self._refused]
-        if not missing:
+        if self._streams.complete:
             return
-        types = dict(self.get_topic_names_and_types())
-        for topic in missing:
-            publishers = self.get_publishers_info_by_topic(topic) if topic in types else []
-            if not publishers:
-                continue
-            type_name = types[topic][0]
+        for topic, type_name, offered in self._streams.discover():
             try:
-                msg_type = message_class(type_name)
                 schema = foxglove.Schema(name=type_name, encoding='ros2msg',
                                          data=complete_definition(type_name).encode())
-            except (DefinitionError, ImportError, AttributeError) as error:
-                self._refused.add(topic)
-                self.get_logger().error(f'not forwarding {topic} ({type_name}): {error}')
+            except DefinitionError as error:
+                self._streams.refused[topic] = str(error)
+                self.get_logger().error(f'not forwarding {topic}: {error}')
                 continue
-            channel = foxglove.Channel(topic, message_encoding='cdr', schema=schema)
-            qos = _matching_qos(publishers)
-            self._channels[topic] = channel
-            if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
-                self._latched[topic] = (channel, None)
-            self._streams[topic] = self.create_subscription(
-                msg_type, topic, self._forwarder(topic, channel), qos, raw=True)
+            self._channels[topic] = foxglove.Channel(topic, message_encoding='cdr',
+                                                     schema=schema)
+            if all(profile['durability'] == 'transient_local' for profile in offered):
+                self._latched[topic] = None
             self.get_logger().info(f'forwarding {topic} ({type_name})')
 
-    def _forwarder(self, topic: str, channel):
-        scene = topic in _SCENE_TYPES
-        latched = topic in self._latched
-
-        def forward(data: bytes, info) -> None:
-            received = info.get('received_timestamp') or time.time_ns()
+    def _forward(self) -> None:
+        for received, topic, data, _ in self._streams.take_all():
+            channel = self._channels.get(topic)
+            if channel is None:
+                continue
             channel.log(data, log_time=received)
-            if latched:
-                self._latched[topic] = (channel, data)
-            if scene:
-                with self._lock:
-                    self._latest[topic] = (data, received)
-                    self._changed.add(topic)
-        return forward
+            if topic in self._latched:
+                self._latched[topic] = data
+            if topic in _SCENE_TYPES:
+                self._latest[topic] = (data, received)
+                self._changed.add(topic)
 
     def _resend_latched(self) -> None:
-        for channel, data in list(self._latched.values()):
+        for topic, data in self._latched.items():
+            channel = self._channels[topic]
             if data is not None and channel.has_sinks():
                 channel.log(data, log_time=time.time_ns())
 
@@ -194,10 +179,10 @@ class FoxgloveBridgeNode(Node):
         return deserialize_message(data, _SCENE_TYPES[topic]), received
 
     def _on_scene_tick(self) -> None:
+        self._forward()
         now = time.time_ns()
-        with self._lock:
-            changed, self._changed = self._changed, set()
-            available = set(self._latest)
+        changed, self._changed = self._changed, set()
+        available = set(self._latest)
         if self._hand_channel.has_sinks() and time.monotonic() - self._hand_sent \
                 >= self._latched_period:
             shapes = self._scene.hand_primitives()
@@ -259,8 +244,7 @@ class FoxgloveBridgeNode(Node):
 
     def destroy_node(self) -> None:
         """Stop the WebSocket server (clients see the connection close), then the node."""
-        for subscription in self._streams.values():
-            self.destroy_subscription(subscription)
+        self._streams.destroy()
         self._server.stop()
         super().destroy_node()
 

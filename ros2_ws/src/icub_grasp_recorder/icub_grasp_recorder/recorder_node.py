@@ -3,26 +3,25 @@
 Each topic of ``topics`` is subscribed once a publisher of it is discovered (checked
 every ``discovery_period_s``), with its type from the graph and a QoS that matches every
 publisher (reliable when all offer reliable, transient local when all offer it), as
-rosbag2 adapts its QoS. Messages are taken serialized (``raw=True``) and written as
-they came, stamped with the middleware's receive time (the publish time beside it).
-On SIGINT or SIGTERM run_node destroys the node, which closes the bag: every message
-taken before is in a readable file.
+rosbag2 adapts its QoS. Messages are taken serialized, in batches every
+``drain_period_s`` (streams.py says why), and written oldest first, stamped with the
+middleware's receive time (the publish time beside it). On SIGINT or SIGTERM run_node
+destroys the node, which takes what is still held and closes the bag: every message
+received before is in a readable file.
 """
 
 import datetime
-import importlib
 import pathlib
-import threading
 import time
 
 from icub_node_runner import run_node
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from icub_grasp_recorder.bag import BagWriter, qos_profile
-from icub_grasp_recorder.definitions import DefinitionError, split_type
+from icub_grasp_recorder.bag import BagWriter
+from icub_grasp_recorder.definitions import DefinitionError
+from icub_grasp_recorder.streams import Streams
 
 DEFAULT_TOPICS = [
     '/joint_states', '/hand/motor_states', '/hand/tactile', '/hand/contacts',
@@ -31,7 +30,6 @@ DEFAULT_TOPICS = [
     '/plan_grasp/_action/feedback', '/plan_grasp/_action/status',
     '/execute_grasp/_action/feedback', '/execute_grasp/_action/status',
 ]
-_DEPTH = 100   # messages a subscription queues: a slow write must not drop a burst
 
 PARAMETERS = {
     'output': ('', "bag folder to create; '' = bag_<date>-<time> in the working directory"),
@@ -39,41 +37,8 @@ PARAMETERS = {
     'max_bag_size': (0, 'bytes after which the bag is split into a new file; 0 = no split'),
     'compression': (True, 'zstd-compress the MCAP chunks'),
     'discovery_period_s': (0.2, 'period of the look-up of publishers, wall s'),
+    'drain_period_s': (0.05, 'period at which the held messages are taken and written, wall s'),
 }
-
-
-def message_class(type_name: str):
-    """The Python class of 'pkg/msg/Type' or of an action part 'pkg/action/A_Feedback...'."""
-    package, kind, name = split_type(type_name)
-    module = importlib.import_module(f'{package}.{kind}')
-    if kind == 'action' and '_' in name:
-        action, part = name.split('_', 1)
-        return getattr(getattr(module, action).Impl, part)
-    return getattr(module, name)
-
-
-def _policy_name(policy) -> str:
-    return policy.name.lower()
-
-
-def _offered(endpoints) -> list[dict]:
-    return [qos_profile(reliability=_policy_name(e.qos_profile.reliability),
-                        durability=_policy_name(e.qos_profile.durability),
-                        history=_policy_name(e.qos_profile.history),
-                        depth=e.qos_profile.depth)
-            for e in endpoints]
-
-
-def _matching_qos(endpoints) -> QoSProfile:
-    """The QoS that receives from every publisher: the weakest promise among them."""
-    reliable = all(e.qos_profile.reliability == ReliabilityPolicy.RELIABLE for e in endpoints)
-    latched = all(e.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                  for e in endpoints)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=_DEPTH,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
-                    else DurabilityPolicy.VOLATILE))
 
 
 def default_output(now: datetime.datetime) -> str:
@@ -89,63 +54,45 @@ class RecorderNode(Node):
         for name, (default, description) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         value = {name: self.get_parameter(name).value for name in PARAMETERS}
-        if value['discovery_period_s'] <= 0.0:
-            raise ValueError(f"discovery_period_s must be > 0, got {value['discovery_period_s']}")
+        for name in ('discovery_period_s', 'drain_period_s'):
+            if not value[name] > 0.0:
+                raise ValueError(f'{name} must be > 0, got {value[name]}')
         output = value['output'] or default_output(datetime.datetime.now())
-        self._lock = threading.Lock()     # a write and the closing at shutdown
         self._bag = BagWriter(pathlib.Path(output).absolute(), value['max_bag_size'],
                               value['compression'])
-        self._wanted = list(dict.fromkeys(value['topics']))
-        self._streams = {}
-        self._refused = set()
-        self.create_timer(value['discovery_period_s'], self._discover,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._streams = Streams(self, value['topics'])
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(value['discovery_period_s'], self._discover, clock=steady)
+        self.create_timer(value['drain_period_s'], self._drain, clock=steady)
         self.get_logger().info(f'recorder ready: {self._bag.folder}')
         self._discover()
 
     def _discover(self) -> None:
-        missing = [t for t in self._wanted if t not in self._streams
-                   and t not in self._refused]
-        if not missing:
+        if self._streams.complete:
             return
-        types = dict(self.get_topic_names_and_types())
-        for topic in missing:
-            if topic not in types:
-                continue
-            publishers = self.get_publishers_info_by_topic(topic)
-            if not publishers:
-                continue
-            type_name = types[topic][0]
+        refused = set(self._streams.refused)
+        for topic, type_name, offered in self._streams.discover():
             try:
-                msg_type = message_class(type_name)
-                with self._lock:
-                    self._bag.add_topic(topic, type_name, _offered(publishers))
-            except (DefinitionError, ImportError, AttributeError) as error:
-                self._refused.add(topic)
-                self.get_logger().error(f'not recording {topic} ({type_name}): {error}')
+                self._bag.add_topic(topic, type_name, offered)
+            except DefinitionError as error:
+                self._streams.refused[topic] = str(error)
                 continue
-            self._streams[topic] = self.create_subscription(
-                msg_type, topic, self._writer_for(topic), _matching_qos(publishers), raw=True)
             self.get_logger().info(f'recording {topic} ({type_name})')
-        if len(self._streams) + len(self._refused) == len(self._wanted):
-            self.get_logger().info(f'recording all {len(self._streams)} topics')
+        for topic in set(self._streams.refused) - refused:
+            self.get_logger().error(f'not recording {topic}: {self._streams.refused[topic]}')
+        if self._streams.complete:
+            self.get_logger().info(f'recording all {len(self._bag.topics)} topics')
 
-    def _writer_for(self, topic: str):
-        bag, lock = self._bag, self._lock
-
-        def write(data: bytes, info) -> None:
-            received = info.get('received_timestamp') or time.time_ns()
-            with lock:
-                if not bag.closed:
-                    bag.write(topic, data, received, info.get('source_timestamp') or received)
-        return write
+    def _drain(self) -> None:
+        for received, topic, data, sent in self._streams.take_all():
+            if topic in self._bag.topics:
+                self._bag.write(topic, data, received, sent)
 
     def destroy_node(self) -> None:
-        """Destroy the subscriptions, then close the bag (its last file and metadata)."""
-        for subscription in self._streams.values():
-            self.destroy_subscription(subscription)
-        with self._lock:
-            self._bag.close()
+        """Write what is still held, close the bag (last file, metadata), destroy the node."""
+        self._drain()
+        self._streams.destroy()
+        self._bag.close()
         count = sum(t.message_count for t in self._bag.topics.values())
         self.get_logger().info(f'bag closed: {self._bag.folder} ({count} messages, '
                                f'{time.process_time():.2f} s of CPU)')
