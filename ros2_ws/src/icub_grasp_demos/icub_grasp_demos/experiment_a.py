@@ -20,6 +20,7 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
     scene_object
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
+from icub_grasp_demos.progress import JobProgress
 from icub_grasp_demos.protocol import experiment_a_trials, hold_fields, mean_point_distance, \
     OFFSET_LEVELS
 from icub_grasp_demos.report import CsvLog, summarise_trials, table_ii_markdown, write_json
@@ -56,6 +57,9 @@ def run_trials(client: NodeClient, args) -> int:
     rows, plans = [], {}
     args.results.mkdir(parents=True, exist_ok=True)
     trial_log = CsvLog(args.results / 'trials.csv')      # a row as each trial ends
+    trials = {name: experiment_a_trials(object_preset(name).required_piope, args.levels,
+                                        args.trials) for name in args.objects}
+    progress = JobProgress(sum(len(t) for t in trials.values()), 'experiment_a')
     for name in args.objects:
         preset = object_preset(name)
         true_pose = yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
@@ -68,7 +72,7 @@ def run_trials(client: NodeClient, args) -> int:
                        'theta0': list(plan.result.theta0), 'alpha': list(plan.result.alpha),
                        'beta': list(plan.result.beta)}
         desired = np.asarray(preset.grasp_points)
-        for trial in experiment_a_trials(preset.required_piope, args.levels, args.trials):
+        for trial in trials[name]:
             estimated = estimate_for_offset(preset, true_pose, trial.offset)
             grasper.new_scene([scene_object(name, preset, true_pose)])
             outcome = grasper.grasp(preset, name, estimated, plan)
@@ -92,10 +96,12 @@ def run_trials(client: NodeClient, args) -> int:
             rows.append(row)
             trial_log.append(row)
             verdict = 'ok' if row['success'] else f'FAILED ({row["failed"]})'
-            print(f'[experiment_a] {name} {trial.label} #{trial.index + 1}: {verdict}, '
-                  f'contact distance {row["contact_distance_mm"]:.1f} mm, displacement '
-                  f'{row["max_displacement_mm"]:.1f} mm ({time.monotonic() - start:.0f} s)',
-                  flush=True)
+            progress.line(f'[experiment_a] {name} {trial.label} #{trial.index + 1}: {verdict}, '
+                          f'contact distance {row["contact_distance_mm"]:.1f} mm, displacement '
+                          f'{row["max_displacement_mm"]:.1f} mm '
+                          f'({time.monotonic() - start:.0f} s)')
+            progress.advance()
+    progress.close()
     grasper.finish()
     trial_log.close()
     summary = summarise_trials(rows)

@@ -26,6 +26,7 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
     scene_object
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
+from icub_grasp_demos.progress import JobProgress
 from icub_grasp_demos.protocol import grasp_region, grasped_at_edge, grid_cell, region_area
 from icub_grasp_demos.report import CsvLog, plot_piope, write_json
 
@@ -77,10 +78,14 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, e
     """The actual PIOPE {(i, j): grasped} of one strategy within +-extent (2,) m.
 
     Logs a row per offset; an offset in known ({(i, j): row} of an earlier run) is
-    logged and answered from its row, without a grasp.
+    logged and answered from its row, without a grasp. The region grows until its edge
+    fails, so the count of offsets is not known beforehand: the bar has no ETA.
     """
+    progress = JobProgress(None, f'experiment_b {preset.name} {strategy}', unit='offset')
+
     def is_grasped(offset_xy) -> bool:
         cell = grid_cell(offset_xy[0], offset_xy[1], args.step)
+        progress.advance()
         if cell in known:
             grid_log.append(known[cell])
             return known[cell]['success']
@@ -91,13 +96,16 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, e
                                 measure=False)
         grid_log.append(grid_row(preset.name, strategy, offset[0] * 1e3, offset[1] * 1e3,
                                  outcome.judgement.success, outcome.failed_text))
-        print(f'[experiment_b] {preset.name} {strategy} offset ({offset[0] * 1e3:+.1f}, '
-              f'{offset[1] * 1e3:+.1f}) mm: '
-              f'{"ok" if outcome.judgement.success else outcome.failed_text} '
-              f'({time.monotonic() - start:.0f} s)', flush=True)
+        progress.line(f'[experiment_b] {preset.name} {strategy} offset '
+                      f'({offset[0] * 1e3:+.1f}, {offset[1] * 1e3:+.1f}) mm: '
+                      f'{"ok" if outcome.judgement.success else outcome.failed_text} '
+                      f'({time.monotonic() - start:.0f} s)')
         return outcome.judgement.success
 
-    return grasp_region(is_grasped, args.step, extent, args.full_grid)
+    try:
+        return grasp_region(is_grasped, args.step, extent, args.full_grid)
+    finally:
+        progress.close()
 
 
 def run_settings(args) -> dict:

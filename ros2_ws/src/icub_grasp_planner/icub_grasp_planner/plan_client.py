@@ -57,6 +57,39 @@ def build_goal(args) -> PlanGrasp.Goal:
         args.mesh)
 
 
+def feedback_line(feedback) -> str:
+    """The progress line of a PlanGrasp feedback."""
+    return (f'generation {feedback.generation}: {feedback.evaluations} evaluations, best cost '
+            f'{feedback.best_cost:.4f} m, coverage {feedback.best_coverage:.2f}')
+
+
+class ProgressLine:
+    """Feedback as one line rewritten in place on a terminal; a line each otherwise."""
+
+    def __init__(self, stream=None):
+        """stream: where the lines go (stdout)."""
+        self._stream = sys.stdout if stream is None else stream
+        self._tty = bool(getattr(self._stream, 'isatty', lambda: False)())
+        self._open = False
+
+    def show(self, text: str) -> None:
+        """Show text as the current progress."""
+        if self._tty:
+            # \r back to the line's start, \x1b[K clears what a longer line left
+            self._stream.write(f'\r{text}\x1b[K')
+            self._open = True
+        else:
+            self._stream.write(text + '\n')
+        self._stream.flush()
+
+    def end(self) -> None:
+        """End the progress line, so that what follows starts on a line of its own."""
+        if self._open:
+            self._stream.write('\n')
+            self._stream.flush()
+            self._open = False
+
+
 def main(argv=None):
     """Send the goal, print progress and the result; exit 0 on SUCCESS."""
     args = parse(sys.argv[1:] if argv is None else argv)
@@ -73,12 +106,9 @@ def main(argv=None):
             print('plan_client: /plan_grasp not available', file=sys.stderr)
             return 1
 
-        def feedback(msg):
-            f = msg.feedback
-            print(f'generation {f.generation}: {f.evaluations} evaluations, best cost '
-                  f'{f.best_cost:.4f} m, coverage {f.best_coverage:.2f}', flush=True)
-
-        sent = client.send_goal_async(goal, feedback_callback=feedback)
+        progress = ProgressLine()
+        sent = client.send_goal_async(
+            goal, feedback_callback=lambda msg: progress.show(feedback_line(msg.feedback)))
         rclpy.spin_until_future_complete(node, sent, timeout_sec=args.timeout)
         handle = sent.result()
         if handle is None or not handle.accepted:
@@ -87,6 +117,7 @@ def main(argv=None):
             return 1
         done = handle.get_result_async()
         rclpy.spin_until_future_complete(node, done, timeout_sec=args.timeout)
+        progress.end()
         if done.result() is None:
             print('plan_client: no result in time', file=sys.stderr)
             return 1
