@@ -7,6 +7,10 @@
 #   source scripts/lib_nodes.sh
 #   nodes_begin <job> <nodes params yaml>     # results folder in $RESULTS_DIR, logs in it
 #   nodes_run_client <executable> [args...]   # exits the script with the client's status
+#
+# The job is recorded to a ros2 bag in $RESULTS_DIR/bag (icub_grasp_recorder's
+# recorder_node, started first and stopped last) unless ICUB_RECORD=0 or the job's
+# arguments hold --no-record (taken out of them here, before the client sees them).
 
 set -euo pipefail
 
@@ -19,6 +23,13 @@ CLIENT_NICENESS="${CLIENT_NICENESS:-15}"
 STOP_GRACE_S=5                             # s per signal, as launch escalates
 NODE_PIDS=()
 NODE_NAMES=()
+ICUB_RECORD="${ICUB_RECORD:-1}"
+_job_args=()
+for _arg in "$@"; do
+  if [ "$_arg" = --no-record ]; then ICUB_RECORD=0; else _job_args+=("$_arg"); fi
+done
+set -- "${_job_args[@]}"
+unset _arg _job_args
 
 _log() { printf '[%s] %s\n' "${JOB_NAME:-nodes}" "$*" >&2; }
 
@@ -112,6 +123,13 @@ nodes_begin() {
   trap _on_signal INT TERM
   _reserve_domain
   _log "ROS_DOMAIN_ID=$ROS_DOMAIN_ID, results in $RESULTS_DIR"
+  if [ "$ICUB_RECORD" != 0 ]; then
+    printf 'recorder:\n  ros__parameters:\n    output: "%s"\n' "$RESULTS_DIR/bag" \
+      >"$LOG_DIR/recorder_output.yaml"
+    node_start icub_grasp_recorder recorder_node \
+      "$ICUB_ROOT/ros2_ws/install/icub_grasp_recorder/share/icub_grasp_recorder/config/recorder.yaml" \
+      "$LOG_DIR/recorder_output.yaml"
+  fi
   local node package executable own
   for node in icub_hand_sim/hand_sim icub_contact_evaluator/contact_evaluator \
       icub_grasp_controller/grasp_controller icub_grasp_planner/planner; do

@@ -15,12 +15,37 @@ import subprocess
 import time
 
 import pytest
+from rosbags.highlevel import AnyReader
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 NODE_LOGS = ('hand_sim_node', 'contact_evaluator_node', 'grasp_controller_node',
              'planner_node')
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 JOB_TIMEOUT_S = 240
+# Streams every job's bag holds (recorder_node's default topics that these jobs publish).
+BAG_TOPICS = {
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/hand/tactile': 'icub_grasp_interfaces/msg/TactileArray',
+    '/hand/contacts': 'icub_grasp_interfaces/msg/ContactState',
+    '/hand/position_commands': 'std_msgs/msg/Float64MultiArray',
+    '/sim/object_poses': 'icub_grasp_interfaces/msg/ObjectPoses',
+    '/grasp_controller/status': 'std_msgs/msg/String',
+    '/execute_grasp/_action/status': 'action_msgs/msg/GoalStatusArray',
+}
+
+
+def _bag_messages(results: pathlib.Path) -> dict:
+    """Topic -> decoded messages of the job's bag, read with rosbags; types checked."""
+    bag = results / 'bag'
+    assert (bag / 'metadata.yaml').is_file() and (bag / 'bag_0.mcap').is_file()
+    with AnyReader([bag]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert {t: types.get(t) for t in BAG_TOPICS} == BAG_TOPICS
+        messages = {topic: [] for topic in types}
+        for connection, _, raw in reader.messages():
+            messages[connection.topic].append(reader.deserialize(raw, connection.msgtype))
+    assert all(messages[topic] for topic in BAG_TOPICS), {t: len(m) for t, m in messages.items()}
+    return messages
 
 
 def _run_script(script: str, results: pathlib.Path, *args: str) -> subprocess.CompletedProcess:
@@ -47,8 +72,9 @@ def _assert_clean_run(process: subprocess.CompletedProcess, results: pathlib.Pat
 @pytest.mark.timeout(JOB_TIMEOUT_S + 30)
 def test_reduced_experiment_a(tmp_path):
     process = _run_script('experiment_a.sh', tmp_path, '--objects', 'cube',
-                          '--levels', '0XY', '100X', '--trials', '1')
+                          '--levels', '0XY', '100X', '--trials', '1', '--no-record')
     _assert_clean_run(process, tmp_path)
+    assert not (tmp_path / 'bag').exists()      # --no-record, taken out of the client's args
     data = json.loads((tmp_path / 'experiment_a.json').read_text())
     trials = data['trials']
     assert [(t['object'], t['level']) for t in trials] == [('cube', '0XY'), ('cube', '100X')]
@@ -93,6 +119,13 @@ def test_two_block_hanoi(tmp_path):
     assert [p.name for p in snapshots] == ['move01_approached.png', 'move01_grasped.png',
                                            'move01_lifted.png']
     assert all(p.read_bytes()[:8] == PNG_SIGNATURE for p in snapshots)
+    messages = _bag_messages(tmp_path)
+    # the three grasps reached HOLD, and their goals succeeded (status 4)
+    assert sum(m.data.startswith('GRASP -> HOLD') for m in
+               messages['/grasp_controller/status']) == 3
+    final = {bytes(s.goal_info.goal_id.uuid): s.status
+             for m in messages['/execute_grasp/_action/status'] for s in m.status_list}
+    assert len(final) == 3 and set(final.values()) == {4}, final
 
 
 @pytest.mark.timeout(2 * JOB_TIMEOUT_S + 30)
@@ -118,6 +151,7 @@ def test_an_interrupted_experiment_b_keeps_its_offsets_and_resumes(tmp_path):
     assert process.returncode == 130, stderr[-3000:]
     assert 'exited with' not in stderr and 'did not stop' not in stderr
     assert '[experiment_b] interrupted' in stderr and '[experiment_b] error' not in stderr
+    _bag_messages(first)                  # the recorder closed its bag readable on SIGINT
     with open(first / 'piope_grid.csv') as stream:
         kept = list(csv.DictReader(stream))
     assert 1 <= len(kept) < 3
