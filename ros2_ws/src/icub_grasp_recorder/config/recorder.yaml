@@ -1,7 +1,7 @@
 recorder:
   ros__parameters:
     output: ''                  # bag folder to create; '' = bag_<date>-<time> here
-    max_bag_size: 0             # bytes per file before a split; 0 = one file
+    max_bag_size: 268435456     # bytes (256 MiB) per file before a split; 0 = one file
     compression: true           # zstd chunks
     discovery_period_s: 0.2     # s (wall) between look-ups of publishers
     topics:
