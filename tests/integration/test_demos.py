@@ -121,8 +121,7 @@ def test_two_block_hanoi(tmp_path):
     assert all(p.read_bytes()[:8] == PNG_SIGNATURE for p in snapshots)
     messages = _bag_messages(tmp_path)
     # the three grasps reached HOLD, and their goals succeeded (status 4)
-    assert sum(m.data.startswith('GRASP -> HOLD') for m in
-               messages['/grasp_controller/status']) == 3
+    assert sum(m.data.startswith('HOLD: ') for m in messages['/grasp_controller/status']) == 3
     final = {bytes(s.goal_info.goal_id.uuid): s.status
              for m in messages['/execute_grasp/_action/status'] for s in m.status_list}
     assert len(final) == 3 and set(final.values()) == {4}, final

@@ -155,10 +155,11 @@ _RELEASED_PHASES = ('IDLE', 'OPEN')
 
 
 def desired_forces(status: str, previous: dict) -> dict:
-    """Finger -> g_d (8-bit units) after a controller status "[<FROM> -> ]<PHASE>: <cause>".
+    """Finger -> g_d (8-bit units) after a controller status "<PHASE>: <cause>".
 
     The controller states g_d in the status of the change to GRASP; they hold until the
-    hand is released (IDLE or OPEN: 0 for every finger known so far).
+    hand is released (IDLE or OPEN: 0 for every finger known so far). A status of its
+    log's form "<FROM> -> <PHASE>: <cause>" is read the same way.
     """
     found = {name: float(value) for name, value in _DESIRED_FORCE.findall(status)}
     if found:

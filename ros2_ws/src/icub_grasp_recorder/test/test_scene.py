@@ -85,10 +85,11 @@ def test_an_unknown_object_is_a_small_sphere():
 
 
 @pytest.mark.parametrize('status, previous, expected', [
-    ('TOUCH -> GRASP: every finger in contact; thumb g_d 120.0, index g_d 60.0, middle g_d 60.0',
+    ('GRASP: every finger in contact; thumb g_d 120.0, index g_d 60.0, middle g_d 60.0',
      {}, {'thumb': 120.0, 'index': 60.0, 'middle': 60.0}),
-    ('GRASP -> HOLD: forces at g_d - 10 or more for 0.2 s', {'thumb': 120.0},
+    ('HOLD: forces at g_d - 10 or more for 0.6 s: thumb 127.0/120.0', {'thumb': 120.0},
      {'thumb': 120.0}),
+    ('OPEN: ~/open called', {'thumb': 120.0}, {'thumb': 0.0}),
     ('HOLD -> OPEN: open requested', {'thumb': 120.0, 'index': 60.0},
      {'thumb': 0.0, 'index': 0.0}),
     ('IDLE: ready', {}, {}),
