@@ -12,6 +12,10 @@
 #
 #   source scripts/lib_nodes.sh
 #   nodes_job <job> <nodes params yaml> <client executable> [client args...]
+#
+# The job is recorded to a ros2 bag in RESULTS/bag (icub_grasp_recorder's recorder_node,
+# started first and stopped last) unless ICUB_RECORD=0 or the job's arguments hold
+# --no-record (taken out of them here, before the client sees them).
 
 set -euo pipefail
 
@@ -30,13 +34,23 @@ nodes_job() {
   shift 3
   local install="$ICUB_ROOT/ros2_ws/install/icub_grasp_demos"
   local results="${RESULTS_DIR:-$ICUB_ROOT/results/$job/$(date +%Y%m%d-%H%M%S)}"
-  local node_args=()
+  local record="${ICUB_RECORD:-1}" client_args=() node_args=() record_args=()
+  for arg in "$@"; do
+    if [ "$arg" = --no-record ]; then record=0; else client_args+=("$arg"); fi
+  done
+  mkdir -p "$results/logs"
+  if [ "$record" != 0 ]; then
+    # First to start, last to stop: the bag holds everything the nodes published.
+    node_args+=(--node icub_grasp_recorder/recorder_node)
+    printf 'recorder:\n  ros__parameters:\n    output: "%s"\n' "$results/bag" \
+      >"$results/logs/recorder_output.yaml"
+    record_args=(--params-file "$results/logs/recorder_output.yaml")
+  fi
   for node in "${NODES[@]}"; do node_args+=(--node "$node"); done
-  mkdir -p "$results"
   exec "$ICUB_ROOT/scripts/run" python -m icub_node_runner.launcher --job "$job" \
     --results "$results" "${node_args[@]}" \
-    --params-file "$install/share/icub_grasp_demos/config/$params" \
+    --params-file "$install/share/icub_grasp_demos/config/$params" "${record_args[@]}" \
     --ready-command "$install/lib/icub_grasp_demos/wait_for_nodes --timeout $READY_TIMEOUT_S" \
     --ready-timeout "$((READY_TIMEOUT_S + 10))" --client-niceness "$CLIENT_NICENESS" \
-    -- "$install/lib/icub_grasp_demos/$client" "$@"
+    -- "$install/lib/icub_grasp_demos/$client" "${client_args[@]}"
 }
