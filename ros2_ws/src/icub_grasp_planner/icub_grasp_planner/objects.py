@@ -3,11 +3,12 @@
 A model is a convex polyhedron in the object frame (origin at the centre, z along
 the height): a point cloud is triangulated as the paper does, by its convex hull
 (the boundary of its Delaunay triangulation); a mesh is used through its convex
-hull, because the touch-phase simulator works with half-spaces. A non-convex mesh
-is therefore planned for as its hull (``ObjectModel.convex`` says whether the input
-already was convex).
+hull, and a closed non-convex mesh also keeps its true surface (``surface``), which
+the touch simulator's distance grid plans against (``object_geometry``); an open
+non-convex mesh is planned for as its hull.
 """
 
+import dataclasses
 from dataclasses import dataclass
 import pathlib
 
@@ -25,7 +26,8 @@ class ObjectModel:
     """A convex polyhedron: vertices (V, 3) m, triangles (F, 3), faces as half-spaces.
 
     A point x is inside when normals @ x <= offsets for every face; normals (P, 3)
-    are unit and outward, offsets (P,) m.
+    are unit and outward, offsets (P,) m. surface: the true surface of a closed
+    non-convex mesh, vertices (V, 3) m and triangles (T, 3), else None (the hull is it).
     """
 
     vertices: np.ndarray
@@ -33,6 +35,7 @@ class ObjectModel:
     normals: np.ndarray
     offsets: np.ndarray
     convex: bool
+    surface: tuple | None = None
 
     @property
     def bottom(self) -> float:
@@ -76,8 +79,13 @@ def from_mesh(vertices, triangles) -> ObjectModel:
         raise ValueError(f'object mesh triangles must be (F >= 4, 3), got {triangles.shape}')
     if triangles.min() < 0 or triangles.max() >= len(vertices):
         raise ValueError('object mesh triangles index vertices that do not exist')
-    convex = bool(trimesh.Trimesh(vertices, triangles, process=False).is_convex)
-    return from_points(vertices[np.unique(triangles)], convex=convex)
+    mesh = trimesh.Trimesh(vertices, triangles, process=False)
+    convex = bool(mesh.is_convex)
+    hull = from_points(vertices[np.unique(triangles)], convex=convex)
+    # Watertight once duplicate vertices are merged: else no inside, only the hull.
+    if convex or not trimesh.Trimesh(vertices, triangles).is_watertight:
+        return hull
+    return dataclasses.replace(hull, surface=(vertices, triangles))
 
 
 def load_mesh_file(path) -> tuple[np.ndarray, np.ndarray]:

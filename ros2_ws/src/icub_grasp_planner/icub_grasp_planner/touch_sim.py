@@ -2,16 +2,24 @@
 
 Every finger follows its template path (eqs. 13, 14) and stops at its first contact.
 Phalanges are capsules of the hand's ``phalanx_radius`` around their axes, each axis
-sampled at a few points; the object is a convex polyhedron (half-spaces) and the
-table a half-space under the object's bottom face. The distance of a point to the
-polyhedron is the largest distance to its face planes: exact over the faces,
-slightly short near edges and corners (an edge is approached as if its two faces
-extended), which errs toward earlier contact. The first step in contact is found
+sampled at a few points; the table is a half-space under the object's bottom face.
+The object is one of two representations, chosen by its complexity:
+
+- a convex polyhedron of at most ``HALF_SPACE_FACE_LIMIT`` faces (the presets) as
+  half-spaces: the distance of a point to it is the largest distance to its face
+  planes, exact over the faces, slightly short near edges and corners (an edge is
+  approached as if its two faces extended), which errs toward earlier contact;
+- any other object (a hull of more faces, a point cloud's hull, a closed non-convex
+  mesh's true surface) as a signed-distance grid (``object_geometry.DistanceGrid``),
+  whose cost per point does not grow with the face count: trilinear distances for
+  the search, the contact point then moved exactly onto the true surface.
+
+The first step in contact is found
 on a coarse phi grid (phalanx middles and ends) and refined by regula falsi on the
 clearance between the last free and the first touching step. At that posture the
 contact point is the point of the object surface nearest the touching phalanx (the
 mean over that phalanx's points within ``CONTACT_TOLERANCE`` of the nearest, so that
-a pad lying flat on a face touches at its middle, projected onto the polyhedron).
+a pad lying flat on a face touches at its middle, projected onto the object).
 
 A finger's touch is good when its first contact is with the object (not the
 table), on the distal link (the fingertip pad), not at the path's first posture
@@ -28,6 +36,7 @@ from icub_hand_description import HandDescription
 import numpy as np
 
 from icub_grasp_planner.kinematics import finger_chains
+from icub_grasp_planner.object_geometry import DistanceGrid, GRID_SPACING
 from icub_grasp_planner.objects import ObjectModel
 from icub_grasp_planner.template import first_run, template_motors
 
@@ -35,6 +44,15 @@ CONTACT_TOLERANCE = 0.0005     # m: points this close to the nearest one share t
 REFINEMENT_ITERATIONS = 2      # regula falsi steps on the contact angle
 MAX_CHUNK_ELEMENTS = 4_000_000  # largest candidate x sample x step x point x plane array
 SURFACE_PROJECTIONS = 4        # face projections that put a contact point on the object
+# More faces than this and the object is a distance grid: the half-spaces cost one pass
+# per face and point, the grid about GRID_COST passes whatever the face count.
+HALF_SPACE_FACE_LIMIT = 16
+GRID_COST = 24                 # planes-equivalent memory per grid query, for the chunks
+GRID_BAND_CELLS = 3            # grid exact this many cells beyond the phalanx radius
+# Directions (besides both boxes' axes) of the separating-axis palm test of a grid
+# object: a bounded set, so a many-faced hull costs no more; missing an axis can only
+# report an overlap that is not there (conservative).
+PALM_TEST_DIRECTIONS = 64
 
 
 @dataclass(frozen=True)
@@ -141,21 +159,42 @@ class TouchSimulator:
                                   [model.bottom + up @ self.position]])
         self.plane_normals, self.plane_offsets = normals, offsets
         self.fractions = np.linspace(0.0, 1.0, config.points_per_phalanx)
+        self.grid = None
+        if model.surface is not None or model.normals.shape[0] > HALF_SPACE_FACE_LIMIT:
+            vertices, triangles = (model.surface if model.surface is not None
+                                   else (model.vertices, model.triangles))
+            self.grid = DistanceGrid.of_mesh(
+                vertices, triangles, band=float(self.radius.max())
+                + GRID_BAND_CELLS * GRID_SPACING)
+            # The palm test's axes and the hull's extent along each, once per object.
+            k = np.arange(PALM_TEST_DIRECTIONS) + 0.5
+            polar, azimuth = np.arccos(1.0 - 2.0 * k / PALM_TEST_DIRECTIONS), np.pi * (
+                1.0 + np.sqrt(5.0)) * k
+            spiral = np.stack([np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar),
+                               np.cos(polar)], axis=-1)
+            self._palm_axes = np.vstack([np.eye(3), self.rotation.T, spiral @ self.rotation.T])
+            projected = ((self.rotation @ model.vertices.T).T + self.position) @ self._palm_axes.T
+            self._palm_extent = projected.min(axis=0), projected.max(axis=0)
 
     def palm_clear(self, offsets) -> np.ndarray:
         """Whether the palm box misses the object (S,) at each offset (S, 3) m.
 
-        Separating-axis test on the palm's and the object's face normals.
+        Separating-axis test on the palm's and the object's face normals (a grid
+        object's hull: the palm's and object's axes and PALM_TEST_DIRECTIONS more).
         """
-        corners = (self.rotation @ self.model.vertices.T).T + self.position
         half = self.hand.palm_size / 2.0
-        axes = np.vstack([np.eye(3), self.plane_normals[:-1]])              # (A, 3)
+        if self.grid is None:
+            corners = (self.rotation @ self.model.vertices.T).T + self.position
+            axes = np.vstack([np.eye(3), self.plane_normals[:-1]])          # (A, 3)
+            projected = corners @ axes.T                                    # (V, A)
+            extent = projected.min(axis=0), projected.max(axis=0)
+        else:
+            axes, extent = self._palm_axes, self._palm_extent
         box_center = axes @ self.hand.palm_center
         box_radius = np.abs(axes) @ half
-        projected = corners @ axes.T                                        # (V, A)
         shift = np.asarray(offsets, dtype=float) @ axes.T                   # (S, A)
-        low = projected.min(axis=0) + shift
-        high = projected.max(axis=0) + shift
+        low = extent[0] + shift
+        high = extent[1] + shift
         separated = (low > box_center + box_radius) | (high < box_center - box_radius)
         return separated.any(axis=-1)
 
@@ -181,7 +220,8 @@ class TouchSimulator:
         offsets = np.asarray(offsets, dtype=float).reshape(-1, 3)
         per_sample = (theta0.shape[0] * len(self.chains) * self.config.steps * 3
                       * (self.config.points_per_phalanx - 1))
-        chunk = max(1, MAX_CHUNK_ELEMENTS // (per_sample * self.plane_normals.shape[0]))
+        cost = self.plane_normals.shape[0] if self.grid is None else GRID_COST
+        chunk = max(1, MAX_CHUNK_ELEMENTS // (per_sample * cost))
         parts = []
         for start in range(0, offsets.shape[0], chunk):
             if interrupt is not None and parts and interrupt():
@@ -200,15 +240,11 @@ class TouchSimulator:
         # phalanx (joint 1 does not move), in float32 since it is the bulk of the work.
         moving = points[..., 1:, :].reshape(points.shape[:3] + (-1, 3)).astype(np.float32)
         sample_planes = self.plane_offsets + offsets @ self.plane_normals.T   # (S, planes)
-        # Planes outermost, so that every step is one elementwise pass over (P,S,F,T,N).
-        projected = np.moveaxis(dot_rows(moving, self.plane_normals.T.astype(np.float32)),
-                                -1, 0)
-        planes = sample_planes.T.astype(np.float32)[:, None, :, None, None, None]
-        table = projected[-1][:, None] - planes[-1]                         # (P,S,F,T,N)
-        obstacle = projected[0][:, None] - planes[0]
-        for k in range(1, projected.shape[0] - 1):
-            np.maximum(obstacle, projected[k][:, None] - planes[k], out=obstacle)
-        np.minimum(obstacle, table, out=obstacle)
+        if self.grid is None:
+            obstacle = self._half_space_clearance(moving, sample_planes)
+        else:
+            obstacle = np.minimum(*self._grid_distances(moving[:, None], sample_planes,
+                                                        offsets, sample_axis=1))
         clearance = obstacle.min(axis=-1) - self.radius[:, None].astype(np.float32)
         clearance = np.where(run[:, None], clearance, np.inf)               # (P,S,F,T)
         touching = clearance <= 0.0
@@ -222,7 +258,7 @@ class TouchSimulator:
         high = np.where(touched, phi[first], run_end[:, None])
         g_low = np.take_along_axis(clearance, before[..., None], -1)[..., 0].astype(float)
         g_high = np.take_along_axis(clearance, first[..., None], -1)[..., 0].astype(float)
-        states = [self._refine(f, frames[f], alpha, beta, sample_planes, low[..., f],
+        states = [self._refine(f, frames[f], alpha, beta, sample_planes, offsets, low[..., f],
                                high[..., f], g_low[..., f], g_high[..., f], touched[..., f])
                   for f in range(len(self.chains))]
         contact_phi = np.stack([state[0] for state in states], -1)
@@ -239,6 +275,45 @@ class TouchSimulator:
                             contact_phi=contact_phi,
                             stable=good.all(axis=-1) & palm_clear[None, :],
                             palm_clear=palm_clear)
+
+    def _half_space_clearance(self, moving, sample_planes) -> np.ndarray:
+        """Distance (P, S, F, T, N) m of points moving (P, F, T, N, 3) to object or table.
+
+        float32, planes outermost, so that every step is one elementwise pass.
+        """
+        projected = np.moveaxis(dot_rows(moving, self.plane_normals.T.astype(np.float32)),
+                                -1, 0)
+        planes = sample_planes.T.astype(np.float32)[:, None, :, None, None, None]
+        table = projected[-1][:, None] - planes[-1]                         # (P,S,F,T,N)
+        obstacle = projected[0][:, None] - planes[0]
+        for k in range(1, projected.shape[0] - 1):
+            np.maximum(obstacle, projected[k][:, None] - planes[k], out=obstacle)
+        np.minimum(obstacle, table, out=obstacle)
+        return obstacle
+
+    def _grid_distances(self, points, sample_planes, offsets, sample_axis=1,
+                        with_gradient=False):
+        """Signed distances to the object and the table of palm-frame points (..., 3) m.
+
+        points have a sample axis at sample_axis (size S or 1, for offsets (S, 3) m)
+        and keep their dtype; with_gradient adds the object distance's unit outward
+        gradient (..., 3) in the palm frame.
+        """
+        dtype = points.dtype
+        lead = (1,) * sample_axis
+        trail = (1,) * (points.ndim - 2 - sample_axis)
+        table = (dot_rows(points, self.plane_normals[-1, :, None].astype(dtype))[..., 0]
+                 - sample_planes[:, -1].astype(dtype).reshape(lead + (-1,) + trail))
+        # Object frame: x_o = R^T (x - position - offset), the offset's part per sample.
+        local = dot_rows(points - self.position.astype(dtype), self.rotation.astype(dtype))
+        local = local - (offsets @ self.rotation).astype(dtype).reshape(
+            lead + (-1,) + trail + (3,))
+        if not with_gradient:
+            return self.grid.distance(local), table
+        distance, gradient = self.grid.distance(local, with_gradient=True)
+        gradient = dot_rows(gradient, self.rotation.T)
+        gradient /= np.maximum(np.linalg.norm(gradient, axis=-1, keepdims=True), 1e-12)
+        return distance, table, gradient
 
     def antipodal(self, contacts, normals) -> np.ndarray:
         """Whether thumb and the other fingers (as one) oppose within friction cones (P, S).
@@ -257,8 +332,8 @@ class TouchSimulator:
         return (((inward_thumb * line).sum(-1) >= cone)
                 & ((inward_rest * -line).sum(-1) >= cone))
 
-    def _refine(self, f, frame, alpha, beta, sample_planes, low, high, g_low, g_high,
-                touched):
+    def _refine(self, f, frame, alpha, beta, sample_planes, offsets, low, high, g_low,
+                g_high, touched):
         """Regula falsi on phi between the last free and first touching step of finger f.
 
         frame: finger f's flexion frame per candidate. Returns the contact phi (P, S),
@@ -271,15 +346,20 @@ class TouchSimulator:
                 share = np.where(touched, np.clip(g_low / (g_low - g_high), 0.0, 1.0), 1.0)
             phi = low + share * (high - low)
             points, _ = self._posture(f, frame, alpha, beta, phi, with_pad_normal=False)
-            projected = dot_rows(points, self.plane_normals.T) - sample_planes[:, None, None, :]
-            clearance = np.minimum(projected[..., :-1].max(axis=-1), projected[..., -1]).min(
-                axis=(-1, -2)) - self.chains[f].finger.phalanx_radius
+            if self.grid is None:
+                projected = (dot_rows(points, self.plane_normals.T)
+                             - sample_planes[:, None, None, :])
+                nearest = np.minimum(projected[..., :-1].max(axis=-1), projected[..., -1])
+            else:
+                nearest = np.minimum(*self._grid_distances(points, sample_planes, offsets))
+            clearance = nearest.min(axis=(-1, -2)) - self.chains[f].finger.phalanx_radius
             free = touched & (clearance > 0.0)
             low, g_low = np.where(free, phi, low), np.where(free, clearance, g_low)
             high, g_high = np.where(free, high, phi), np.where(free, g_high, clearance)
         phi = np.where(touched, high, low)
-        point, hits_table, good, tip, normal = self._finger_state(f, frame, alpha, beta, phi,
-                                                                  sample_planes)
+        state = self._finger_state if self.grid is None else self._finger_state_on_grid
+        point, hits_table, good, tip, normal = state(f, frame, alpha, beta, phi, sample_planes,
+                                                     offsets)
         return phi, np.where(touched[..., None], point, tip), hits_table, good, normal
 
     def _posture(self, f, frame, alpha, beta, phi, with_pad_normal=True):
@@ -307,7 +387,7 @@ class TouchSimulator:
             point = point - amount * normals[worst]
         return point
 
-    def _finger_state(self, f, frame, alpha, beta, phi, sample_planes):
+    def _finger_state(self, f, frame, alpha, beta, phi, sample_planes, offsets=None):
         """Contact point, table contact, tip quality, fingertip, surface normal at phi (P, S)."""
         points, pad = self._posture(f, frame, alpha, beta, phi)
         projected = dot_rows(points, self.plane_normals.T) - sample_planes[:, None, None, :]
@@ -329,6 +409,41 @@ class TouchSimulator:
         point = self._onto_object(point, sample_planes[:, :-1])
         best = np.argmin(link_nearest, axis=-1)[..., None]
         normal = np.take_along_axis(face_normal, best[..., None], -2)[..., 0, :]
+        hits_table = np.take_along_axis(link_table < link_obj, best, -1)[..., 0]
+        aligned = -(pad * normal).sum(-1) >= np.cos(self.config.normal_angle_limit)
+        return point, hits_table, (link == 2) & aligned, points[..., -1, -1, :], normal
+
+    def _finger_state_on_grid(self, f, frame, alpha, beta, phi, sample_planes, offsets):
+        """_finger_state of a grid object: the same rule, distances from the grid.
+
+        The surface point of a phalanx point is its grid projection (the point minus
+        its distance along the gradient); their weighted mean is then moved exactly
+        onto the true surface (``DistanceGrid.closest_points``). The outward normal is
+        the gradient at the nearest point, the direction of its nearest surface point.
+        """
+        points, pad = self._posture(f, frame, alpha, beta, phi)
+        obj, table, gradient = self._grid_distances(points, sample_planes, offsets,
+                                                    with_gradient=True)
+        nearest = np.minimum(obj, table)                                     # (P,S,L,K)
+        link = np.argmin(nearest.min(axis=-1), axis=-1)                      # (P,S)
+
+        def on_link(array):
+            index = link.reshape(link.shape + (1,) * (array.ndim - link.ndim))
+            return np.take_along_axis(array, index, axis=link.ndim)[:, :, 0]
+
+        link_nearest, link_obj = on_link(nearest), on_link(obj)              # (P,S,K)
+        link_table, link_points = on_link(table), on_link(points)            # (P,S,K,3)
+        link_gradient = on_link(gradient)
+        closest = link_nearest.min(axis=-1)
+        weight = (link_nearest <= closest[..., None] + CONTACT_TOLERANCE).astype(float)
+        surface = link_points - link_obj[..., None] * link_gradient         # (P,S,K,3)
+        point = (weight[..., None] * surface).sum(-2) / weight.sum(-1)[..., None]
+        # Onto the true surface, in the object frame of each sample.
+        shift = self.position + offsets[None, :, :]
+        local = dot_rows(point - shift, self.rotation)
+        point = dot_rows(self.grid.closest_points(local), self.rotation.T) + shift
+        best = np.argmin(link_nearest, axis=-1)[..., None]
+        normal = np.take_along_axis(link_gradient, best[..., None], -2)[..., 0, :]
         hits_table = np.take_along_axis(link_table < link_obj, best, -1)[..., 0]
         aligned = -(pad * normal).sum(-1) >= np.cos(self.config.normal_angle_limit)
         return point, hits_table, (link == 2) & aligned, points[..., -1, -1, :], normal
