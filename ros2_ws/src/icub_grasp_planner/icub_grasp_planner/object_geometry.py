@@ -115,7 +115,9 @@ class DistanceGrid:
     """Signed distance of an object (object frame) on a regular grid of nodes.
 
     origin (3,) m is the first node, spacing h m; values (nx, ny, nz) m are signed
-    distances (negative inside), saturated at +-band m; corners (T, 3, 3) m are the
+    distances (negative inside), saturated at +-band m, and cell_values (nx - 1,
+    ny - 1, nz - 1, 8) the same per cell, its corners in the order 4 ix + 2 iy + iz;
+    corners (T, 3, 3) m are the
     true surface's triangles and samples (N, 3) m points on them, sample_triangle (N,)
     the triangle of each, for the exact refinement.
     """
@@ -123,6 +125,7 @@ class DistanceGrid:
     origin: np.ndarray
     spacing: float
     values: np.ndarray
+    cell_values: np.ndarray
     band: float
     covering: float
     corners: np.ndarray
@@ -167,7 +170,10 @@ class DistanceGrid:
         # points, times 2 for the tail (checked against the exact surface in the tests).
         covering = 2.0 * SAMPLE_SPACING / np.sqrt(SAMPLES_PER_AREA)
         values = np.where(inside, -distance, distance).astype(np.float32)
-        grid = cls(origin=low, spacing=float(spacing), values=values, band=float(band),
+        cells = np.stack([values[i:i + counts[0] - 1, j:j + counts[1] - 1, k:k + counts[2] - 1]
+                          for i in (0, 1) for j in (0, 1) for k in (0, 1)], axis=-1)
+        grid = cls(origin=low, spacing=float(spacing), values=values, cell_values=cells,
+                   band=float(band),
                    covering=float(covering), corners=vertices[triangles], samples=samples,
                    sample_triangle=owner, tree=tree)
         _GRIDS[key] = grid
@@ -180,29 +186,32 @@ class DistanceGrid:
         """Worst-case error (m) of distance() outside the object, within the band."""
         return float(np.sqrt(3.0) / 2.0 * self.spacing + self.covering)
 
-    def _cells(self, points):
-        """Lower corner indices (..., 3), cell fractions (..., 3), distance beyond the box."""
-        shape = np.array(self.values.shape)
-        u = (points - self.origin.astype(points.dtype)) / points.dtype.type(self.spacing)
-        clamped = np.clip(u, 0.0, shape - 1)
-        outside = np.linalg.norm(u - clamped, axis=-1) * self.spacing
-        index = np.minimum(clamped.astype(np.int64), shape - 2)
-        return index, clamped - index, outside
-
     def distance(self, points, with_gradient: bool = False):
         """Signed distance (...) m at points (..., 3) m, and optionally its gradient (..., 3).
 
         Trilinear in the cell of each point; a point beyond the grid adds its
         distance to the grid's box (it is then farther than the band anyway).
         """
-        index, t, outside = self._cells(points)
-        nx, ny, nz = self.values.shape
-        flat = self.values.reshape(-1)
-        base = (index[..., 0] * ny + index[..., 1]) * nz + index[..., 2]
-        v = [flat[base + offset] for offset in
-             (0, 1, nz, nz + 1, ny * nz, ny * nz + 1, ny * nz + nz, ny * nz + nz + 1)]
+        dtype = np.asarray(points).dtype
+        return self.distance_at(
+            (points - self.origin.astype(dtype)) / dtype.type(self.spacing), with_gradient)
+
+    def distance_at(self, u, with_gradient: bool = False):
+        """distance() at grid coordinates u (..., 3): (point - origin) / spacing."""
+        dtype = u.dtype
+        top = (np.array(self.values.shape) - 1).astype(dtype)
+        clamped = np.clip(u, dtype.type(0.0), top)
+        beyond = u - clamped
+        outside = np.sqrt(np.einsum('...i,...i->...', beyond, beyond)) * dtype.type(self.spacing)
+        index = np.minimum(clamped.astype(np.int32), (top - 1).astype(np.int32))
+        t = clamped - index
+        _, ny, nz = self.cell_values.shape[:3]
+        # One gather of each cell's 8 corner values, k = 4 ix + 2 iy + iz.
+        v = self.cell_values.reshape(-1, 8)[(index[..., 0] * ny + index[..., 1]) * nz
+                                            + index[..., 2]]
+        v = np.moveaxis(v, -1, 0)
         tx, ty, tz = t[..., 0], t[..., 1], t[..., 2]
-        # v[k], k = 4 ix + 2 iy + iz: interpolate along z, then y, then x.
+        # Interpolate along z, then y, then x.
         z00, z01 = v[0] + tz * (v[1] - v[0]), v[2] + tz * (v[3] - v[2])
         z10, z11 = v[4] + tz * (v[5] - v[4]), v[6] + tz * (v[7] - v[6])
         y0, y1 = z00 + ty * (z01 - z00), z10 + ty * (z11 - z10)
@@ -225,6 +234,8 @@ class DistanceGrid:
         """
         points = np.asarray(points, dtype=float)
         flat = points.reshape(-1, 3)
+        if not len(flat):
+            return points
         _, nearest = self.tree.query(flat, k=CANDIDATE_SAMPLES)
         corners = self.corners[self.sample_triangle[nearest]]            # (M, C, 3, 3)
         candidates = closest_on_triangles(flat[:, None, :], corners)     # (M, C, 3)

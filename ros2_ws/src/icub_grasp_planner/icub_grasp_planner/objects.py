@@ -19,6 +19,9 @@ from scipy.spatial.transform import Rotation
 import trimesh
 
 _COPLANAR_TOLERANCE = 1e-9    # m, merging hull facets into faces
+# A convex mesh of more triangles is its own hull: Qhull on a finely tessellated
+# cylinder's cocircular, coplanar vertices takes minutes, merging facets.
+_MESH_HULL_LIMIT = 1_000
 
 
 @dataclass(frozen=True)
@@ -81,11 +84,34 @@ def from_mesh(vertices, triangles) -> ObjectModel:
         raise ValueError('object mesh triangles index vertices that do not exist')
     mesh = trimesh.Trimesh(vertices, triangles, process=False)
     convex = bool(mesh.is_convex)
+    if convex and len(triangles) > _MESH_HULL_LIMIT:
+        return _convex_mesh(vertices, triangles)
     hull = from_points(vertices[np.unique(triangles)], convex=convex)
     # Watertight once duplicate vertices are merged: else no inside, only the hull.
     if convex or not trimesh.Trimesh(vertices, triangles).is_watertight:
         return hull
     return dataclasses.replace(hull, surface=(vertices, triangles))
+
+
+def _convex_mesh(vertices, triangles) -> ObjectModel:
+    """A convex mesh (V, 3) m, (F, 3) as its own hull: faces from its triangles."""
+    corners = vertices[triangles]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    length = np.linalg.norm(normals, axis=-1)
+    keep = length > 0.0
+    normals = normals[keep] / length[keep, None]
+    used = np.unique(triangles)
+    # Outward: the centroid of the vertices is inside a convex body.
+    outward = ((corners[keep].mean(axis=1) - vertices[used].mean(axis=0)) * normals).sum(-1)
+    normals *= np.where(outward < 0.0, -1.0, 1.0)[:, None]
+    equations = np.hstack([normals, -(normals * corners[keep, 0]).sum(-1, keepdims=True)])
+    planes = np.round(equations / _COPLANAR_TOLERANCE) * _COPLANAR_TOLERANCE
+    _, unique = np.unique(planes, axis=0, return_index=True)
+    equations = equations[np.sort(unique)]
+    remap = np.full(vertices.shape[0], -1)
+    remap[used] = np.arange(used.size)
+    return ObjectModel(vertices=vertices[used], triangles=remap[triangles[keep]],
+                       normals=equations[:, :3], offsets=-equations[:, 3], convex=True)
 
 
 def load_mesh_file(path) -> tuple[np.ndarray, np.ndarray]:

@@ -304,13 +304,15 @@ class TouchSimulator:
         trail = (1,) * (points.ndim - 2 - sample_axis)
         table = (dot_rows(points, self.plane_normals[-1, :, None].astype(dtype))[..., 0]
                  - sample_planes[:, -1].astype(dtype).reshape(lead + (-1,) + trail))
-        # Object frame: x_o = R^T (x - position - offset), the offset's part per sample.
-        local = dot_rows(points - self.position.astype(dtype), self.rotation.astype(dtype))
-        local = local - (offsets @ self.rotation).astype(dtype).reshape(
-            lead + (-1,) + trail + (3,))
+        # Grid coordinates of the object frame x_o = R^T (x - position - offset):
+        # u = x R / h - ((position + offset) R + origin) / h, the offset's part per sample.
+        grid = self.grid
+        u = dot_rows(points, (self.rotation / grid.spacing).astype(dtype))
+        u = u - (((self.position + offsets) @ self.rotation + grid.origin) / grid.spacing
+                 ).astype(dtype).reshape(lead + (-1,) + trail + (3,))
         if not with_gradient:
-            return self.grid.distance(local), table
-        distance, gradient = self.grid.distance(local, with_gradient=True)
+            return grid.distance_at(u), table
+        distance, gradient = grid.distance_at(u, with_gradient=True)
         gradient = dot_rows(gradient, self.rotation.T)
         gradient /= np.maximum(np.linalg.norm(gradient, axis=-1, keepdims=True), 1e-12)
         return distance, table, gradient
@@ -438,10 +440,13 @@ class TouchSimulator:
         weight = (link_nearest <= closest[..., None] + CONTACT_TOLERANCE).astype(float)
         surface = link_points - link_obj[..., None] * link_gradient         # (P,S,K,3)
         point = (weight[..., None] * surface).sum(-2) / weight.sum(-1)[..., None]
-        # Onto the true surface, in the object frame of each sample.
+        # Onto the true surface, in the object frame of each sample; a finger that
+        # touches nothing reports its fingertip instead, so only the others are moved.
         shift = self.position + offsets[None, :, :]
+        near = closest <= self.chains[f].finger.phalanx_radius + CONTACT_TOLERANCE
         local = dot_rows(point - shift, self.rotation)
-        point = dot_rows(self.grid.closest_points(local), self.rotation.T) + shift
+        local[near] = self.grid.closest_points(local[near])
+        point = dot_rows(local, self.rotation.T) + shift
         best = np.argmin(link_nearest, axis=-1)[..., None]
         normal = np.take_along_axis(link_gradient, best[..., None], -2)[..., 0, :]
         hits_table = np.take_along_axis(link_table < link_obj, best, -1)[..., 0]
