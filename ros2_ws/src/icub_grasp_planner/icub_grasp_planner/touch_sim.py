@@ -239,7 +239,9 @@ class TouchSimulator:
         # Coarse search over the steps: the points at the middle and end of every
         # phalanx (joint 1 does not move), in float32 since it is the bulk of the work.
         moving = points[..., 1:, :].reshape(points.shape[:3] + (-1, 3)).astype(np.float32)
-        sample_planes = self.plane_offsets + offsets @ self.plane_normals.T   # (S, planes)
+        # (S, planes); a grid object needs only the table's (the last) plane.
+        used = slice(None) if self.grid is None else slice(-1, None)
+        sample_planes = self.plane_offsets[used] + offsets @ self.plane_normals[used].T
         if self.grid is None:
             obstacle = self._half_space_clearance(moving, sample_planes)
         else:
