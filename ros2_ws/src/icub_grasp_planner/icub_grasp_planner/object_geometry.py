@@ -13,15 +13,20 @@ seeded area-uniform points, ``SAMPLES_PER_AREA`` per square spacing): the distan
 to the nearest sample is at least the true distance and at most it plus the
 samples' covering radius rho. The sign comes from a flood fill of the nodes within
 one cell of the surface (the nodes it does not reach are inside), so a non-convex
-closed mesh (an L, a mug) keeps its true surface, cavities included.
+closed mesh (an L, a mug) keeps its true surface, cavities included. Nodes inside
+need no more than their sign (any point inside is a contact), so only the nodes
+outside and within the band are looked up among the samples.
 
-Error bound: for a point outside the object at most ``band - sqrt(3) h`` from it
-(h the node spacing), the trilinear value is within ``sqrt(3)/2 h + rho`` of the
-true distance (the interpolant is a convex combination of node values, each within
-the distance to its node plus rho of the true value, and that distance averages at
-most sqrt(3)/2 h over a cell). Where the distance is smooth, as it is on the
-phalanx-radius offset surface where contact is decided, the error is far smaller:
-(3/8) h^2 kappa with kappa <= 1 / radius (see ``test_object_geometry.py``).
+Error bound: for a point outside the object between ``sqrt(3) h`` and ``band -
+sqrt(3) h`` from it (h the node spacing), the trilinear value is within ``sqrt(3)/2
+h + rho`` of the true distance: the interpolant is a convex combination of node
+values, each within the distance to its node plus rho of the true value, and that
+distance averages at most sqrt(3)/2 h over a cell (2.3 mm for h = 1.5 mm and the
+estimated rho of 1 mm; random samples have no hard covering radius, so the tests
+check the total against the exact hull). Where the distance is smooth, as it is on
+the phalanx-radius offset surface where contact is decided, the error is far
+smaller, (3/8) h^2 kappa with kappa <= 1 / radius: 0.05-0.1 mm measured, 0.2 mm
+checked (``test_object_geometry.py``).
 
 ``closest_points`` refines a point onto the true surface exactly: the nearest point
 of the triangles of its nearest samples (point-triangle distance, Ericson,
@@ -183,7 +188,7 @@ class DistanceGrid:
 
     @property
     def error_bound(self) -> float:
-        """Worst-case error (m) of distance() outside the object, within the band."""
+        """Worst-case error (m) of distance() from sqrt(3) h to band - sqrt(3) h outside."""
         return float(np.sqrt(3.0) / 2.0 * self.spacing + self.covering)
 
     def distance(self, points, with_gradient: bool = False):

@@ -99,9 +99,10 @@ def test_grid_distance_is_within_its_bound_of_the_exact_hull(name):
     points = rng.uniform(model.vertices.min(0) - BAND, model.vertices.max(0) + BAND, (1500, 3))
     exact = exact_hull_distance(model, points)
     error = np.abs(grid.distance(points) - exact)
-    outside = (exact >= 0.0) & (exact <= BAND - np.sqrt(3.0) * grid.spacing)
+    cell = np.sqrt(3.0) * grid.spacing
+    outside = (exact >= cell) & (exact <= BAND - cell)
     shell = np.abs(exact - RADIUS) <= 0.002
-    assert outside.sum() > 300 and shell.sum() > 150
+    assert outside.sum() > 200 and shell.sum() > 150
     assert error[outside].max() <= grid.error_bound
     assert error[shell].max() <= CONTACT_SHELL_TOLERANCE
     # Inside, deeper than the phalanx radius, the sign is right (a contact either way).
