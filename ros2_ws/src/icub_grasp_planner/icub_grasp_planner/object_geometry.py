@@ -21,11 +21,11 @@ Error bound: for a point outside the object between ``sqrt(3) h`` and ``band -
 sqrt(3) h`` from it (h the node spacing), the trilinear value is within ``sqrt(3)/2
 h + rho`` of the true distance: the interpolant is a convex combination of node
 values, each within the distance to its node plus rho of the true value, and that
-distance averages at most sqrt(3)/2 h over a cell (2.3 mm for h = 1.5 mm and the
+distance averages at most sqrt(3)/2 h over a cell (2.7 mm for h = 2 mm and the
 estimated rho of 1 mm; random samples have no hard covering radius, so the tests
 check the total against the exact hull). Where the distance is smooth, as it is on
 the phalanx-radius offset surface where contact is decided, the error is far
-smaller, (3/8) h^2 kappa with kappa <= 1 / radius: 0.05-0.1 mm measured, 0.2 mm
+smaller, (3/8) h^2 kappa with kappa <= 1 / radius: 0.06-0.13 mm measured, 0.2 mm
 checked (``test_object_geometry.py``).
 
 ``closest_points`` refines a point onto the true surface exactly: the nearest point
@@ -39,7 +39,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-GRID_SPACING = 0.0015      # m, node spacing h: (3/8) h^2 / 6.5 mm ~ 0.13 mm at the contact
+GRID_SPACING = 0.002       # m, node spacing h: (3/8) h^2 / 6.5 mm ~ 0.23 mm at the contact
 SAMPLE_SPACING = 0.001     # m, surface samples are SAMPLES_PER_AREA per square of this
 SAMPLES_PER_AREA = 4       # area-uniform samples per SAMPLE_SPACING^2 of surface
 CANDIDATE_SAMPLES = 12     # nearest samples whose triangles the exact refinement tests

@@ -48,7 +48,7 @@ SURFACE_PROJECTIONS = 4        # face projections that put a contact point on th
 # per face and point, the grid about GRID_COST passes whatever the face count.
 HALF_SPACE_FACE_LIMIT = 16
 GRID_COST = 24                 # planes-equivalent memory per grid query, for the chunks
-GRID_BAND_CELLS = 3            # grid exact this many cells beyond the phalanx radius
+GRID_BAND_CELLS = 2            # grid exact this many cells beyond the phalanx radius
 # Directions (besides both boxes' axes) of the separating-axis palm test of a grid
 # object: a bounded set, so a many-faced hull costs no more; missing an axis can only
 # report an overlap that is not there (conservative).

@@ -6,16 +6,16 @@ import trimesh
 
 from icub_hand_description import load_hand
 from icub_grasp_planner import touch_sim
-from icub_grasp_planner.object_geometry import closest_on_triangles, DistanceGrid
+from icub_grasp_planner.object_geometry import closest_on_triangles, DistanceGrid, GRID_SPACING
 from icub_grasp_planner.objects import from_mesh, from_points, PRESET_NAMES, preset
 from icub_grasp_planner.piope import sample_offsets
 from icub_grasp_planner.touch_sim import quaternion_matrix, TouchSimulator
 
 HAND = load_hand()
 RADIUS = HAND.fingers['index'].phalanx_radius
-BAND = RADIUS + touch_sim.GRID_BAND_CELLS * 0.0015
+BAND = RADIUS + touch_sim.GRID_BAND_CELLS * GRID_SPACING
 # Largest grid error (m) on the phalanx-radius offset surface +-2 mm, where contact is
-# decided: (3/8) h^2 / radius = 0.13 mm for h = 1.5 mm, plus the samples' share.
+# decided: (3/8) h^2 / radius = 0.23 mm for h = 2 mm at worst (0.06-0.13 measured).
 CONTACT_SHELL_TOLERANCE = 0.0002
 # The 52 mm block's pose at 40 deg of pitch (objects._OPPOSED_GRASPS), for a tall object.
 ROTATION = quaternion_matrix((np.cos(np.radians(20.0)), 0.0, -np.sin(np.radians(20.0)), 0.0))
@@ -96,13 +96,13 @@ def test_grid_distance_is_within_its_bound_of_the_exact_hull(name):
              else from_mesh(*cylinder()))
     grid = DistanceGrid.of_mesh(model.vertices, model.triangles, BAND)
     rng = np.random.default_rng(7)
-    points = rng.uniform(model.vertices.min(0) - BAND, model.vertices.max(0) + BAND, (1500, 3))
+    points = rng.uniform(model.vertices.min(0) - BAND, model.vertices.max(0) + BAND, (2500, 3))
     exact = exact_hull_distance(model, points)
     error = np.abs(grid.distance(points) - exact)
     cell = np.sqrt(3.0) * grid.spacing
     outside = (exact >= cell) & (exact <= BAND - cell)
     shell = np.abs(exact - RADIUS) <= 0.002
-    assert outside.sum() > 200 and shell.sum() > 150
+    assert outside.sum() > 200 and shell.sum() > 200
     assert error[outside].max() <= grid.error_bound
     assert error[shell].max() <= CONTACT_SHELL_TOLERANCE
     # Inside, deeper than the phalanx radius, the sign is right (a contact either way).
@@ -160,11 +160,11 @@ def test_l_step_keeps_its_notch():
     model = from_mesh(*l_step())
     assert model.surface is not None and not model.convex
     simulator = TouchSimulator(HAND, model, POSITION, ROTATION)
-    # In the notch above the base, 10 mm from the upright's inner face and 12.5 mm over
-    # the base: inside the hull, outside the L (saturated beyond the band).
-    notch = np.array([[0.005, 0.0, 0.0075]])
+    # In the notch above the base, 8 mm from the upright's inner face and 12.5 mm over
+    # the base: inside the hull, outside the L.
+    notch = np.array([[0.003, 0.0, 0.0075]])
     assert (notch @ model.normals.T - model.offsets).max() < 0.0
-    assert simulator.grid.distance(notch)[0] == pytest.approx(min(0.010, BAND), abs=2e-4)
+    assert simulator.grid.distance(notch)[0] == pytest.approx(0.008, abs=2e-4)
     near_face = np.array([[-0.005 + RADIUS, 0.0, 0.015]])          # a phalanx radius away
     assert simulator.grid.distance(near_face)[0] == pytest.approx(RADIUS, abs=2e-4)
 
