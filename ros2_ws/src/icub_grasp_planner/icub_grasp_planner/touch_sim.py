@@ -27,7 +27,10 @@ table), on the distal link (the fingertip pad), not at the path's first posture
 ``normal_angle_limit`` of the inward surface normal. A sample grasps stably when
 every finger's touch is good and the palm does not overlap the object. Optionally
 (``antipodal_friction`` > 0, not in the paper) the thumb must also oppose the other
-fingers within friction cones, a force-balance check the paper's rule lacks.
+fingers within friction cones, a force-balance check the paper's rule lacks; and
+(``holding_mass`` > 0, not in the paper either) the contacts must hold the object's
+weight with friction ``holding_friction`` and normal forces in the fingers' ranges
+(``holding.holds``): a sample that fails counts as not grasped.
 """
 
 from dataclasses import dataclass
@@ -35,6 +38,7 @@ from dataclasses import dataclass
 from icub_hand_description import HandDescription
 import numpy as np
 
+from icub_grasp_planner.holding import holds
 from icub_grasp_planner.kinematics import finger_chains
 from icub_grasp_planner.object_geometry import DistanceGrid, GRID_SPACING
 from icub_grasp_planner.objects import ObjectModel
@@ -65,6 +69,10 @@ class TouchConfig:
     points_per_phalanx: int = 3              # samples along each phalanx axis
     normal_angle_limit: float = np.radians(60.0)   # rad, pad normal vs surface normal
     antipodal_friction: float = 0.0          # friction coefficient of the antipodal check; 0 = off
+    holding_mass: float = 0.0                # kg, object mass of the holding check; 0 = off
+    holding_friction: float = 0.5            # Coulomb coefficient of the holding check
+    holding_force_min: tuple = (0.5, 0.25, 0.25)   # N, each finger's least normal force
+    holding_force_max: tuple = (4.0, 2.0, 2.0)     # N, each finger's largest normal force
 
     def __post_init__(self):
         if not (np.isfinite(self.phi_start) and np.isfinite(self.phi_end)
@@ -75,6 +83,10 @@ class TouchConfig:
             raise ValueError('steps and points_per_phalanx must be at least 2')
         if not (np.isfinite(self.antipodal_friction) and self.antipodal_friction >= 0.0):
             raise ValueError(f'antipodal_friction must be >= 0, got {self.antipodal_friction}')
+        if not (np.isfinite(self.holding_mass) and self.holding_mass >= 0.0
+                and np.isfinite(self.holding_friction) and self.holding_friction >= 0.0):
+            raise ValueError(f'holding_mass and holding_friction must be >= 0, got '
+                             f'{self.holding_mass}, {self.holding_friction}')
         if not 0.0 < self.normal_angle_limit <= np.pi:
             raise ValueError(f'normal_angle_limit must be in (0, pi], got '
                              f'{self.normal_angle_limit}')
@@ -270,6 +282,9 @@ class TouchSimulator:
         if self.config.antipodal_friction > 0.0:
             normals = np.stack([state[4] for state in states], -2)           # (P,S,F,3)
             good = good & self.antipodal(contacts_palm, normals)[..., None]
+        if self.config.holding_mass > 0.0:
+            good = good & self.holding(contacts_palm, np.stack(
+                [state[4] for state in states], -2), offsets, good.all(axis=-1))[..., None]
         palm_clear = self.palm_clear(offsets)
         contacts = dot_rows(contacts_palm - self.position - offsets[:, None, :], self.rotation)
         contacts = np.where(run.any(axis=-1)[:, None, :, None], contacts, np.nan)
@@ -318,6 +333,26 @@ class TouchSimulator:
         gradient = dot_rows(gradient, self.rotation.T)
         gradient /= np.maximum(np.linalg.norm(gradient, axis=-1, keepdims=True), 1e-12)
         return distance, table, gradient
+
+    def holding(self, contacts, normals, offsets, candidates) -> np.ndarray:
+        """Whether the contacts hold the object's weight (P, S) (``holding.holds``).
+
+        contacts (P, S, F, 3) m and outward normals (P, S, F, 3), palm frame, at
+        offsets (S, 3) m; only the candidates (P, S) are checked, the rest pass (their
+        fingers already fail). Gravity is along -z of the object, which stands upright
+        on the table, and acts at its centre.
+        """
+        held = np.ones(candidates.shape, dtype=bool)
+        if candidates.any():
+            centre = np.broadcast_to(self.position + offsets, contacts.shape[:2] + (3,))
+            config = self.config
+            held[candidates] = holds(contacts[candidates], -normals[candidates],
+                                     centre[candidates], config.holding_mass,
+                                     config.holding_friction,
+                                     np.asarray(config.holding_force_min, dtype=float),
+                                     np.asarray(config.holding_force_max, dtype=float),
+                                     self.rotation[:, 2])
+        return held
 
     def antipodal(self, contacts, normals) -> np.ndarray:
         """Whether thumb and the other fingers (as one) oppose within friction cones (P, S).

@@ -92,3 +92,22 @@ def test_preset_cube_grasp_is_antipodal():
     sim = TouchSimulator(HAND, CUBE.model, CUBE.position, quaternion_matrix(CUBE.orientation),
                          TouchConfig(antipodal_friction=1.0))
     assert sim.simulate(THETA0, ALPHA, BETA, np.zeros((1, 3))).stable.all()
+
+
+@pytest.mark.parametrize('mass, held', [(0.02, True), (2.0, False)])
+def test_holding_check_passes_the_cube_plan_only_for_a_weight_it_can_hold(mass, held):
+    # 2 kg weighs 19.6 N, more than friction 0.5 can give on the fingers' 8 N at most.
+    sim = TouchSimulator(HAND, CUBE.model, CUBE.position, quaternion_matrix(CUBE.orientation),
+                         TouchConfig(holding_mass=mass, holding_friction=0.5))
+    outcome = sim.simulate(THETA0, ALPHA, BETA, np.zeros((1, 3)))
+    assert outcome.stable[0, 0] == held
+    assert outcome.touched[0, 0].all()
+
+
+def test_holding_check_is_off_by_default(cube_sim):
+    assert cube_sim.config.holding_mass == 0.0
+
+
+def test_holding_values_are_checked():
+    with pytest.raises(ValueError, match='holding_mass and holding_friction must be >= 0'):
+        TouchConfig(holding_mass=-0.1)
