@@ -3,11 +3,12 @@
 A model is a convex polyhedron in the object frame (origin at the centre, z along
 the height): a point cloud is triangulated as the paper does, by its convex hull
 (the boundary of its Delaunay triangulation); a mesh is used through its convex
-hull, because the touch-phase simulator works with half-spaces. A non-convex mesh
-is therefore planned for as its hull (``ObjectModel.convex`` says whether the input
-already was convex).
+hull, and a closed non-convex mesh also keeps its true surface (``surface``), which
+the touch simulator's distance grid plans against (``object_geometry``); an open
+non-convex mesh is planned for as its hull.
 """
 
+import dataclasses
 from dataclasses import dataclass
 import pathlib
 
@@ -19,6 +20,9 @@ from scipy.spatial.transform import Rotation
 import trimesh
 
 _COPLANAR_TOLERANCE = 1e-9    # m, merging hull facets into faces
+# A convex mesh of more triangles is its own hull: Qhull on a finely tessellated
+# cylinder's cocircular, coplanar vertices takes minutes, merging facets.
+_MESH_HULL_LIMIT = 1_000
 
 
 @dataclass(frozen=True)
@@ -26,7 +30,8 @@ class ObjectModel:
     """A convex polyhedron: vertices (V, 3) m, triangles (F, 3), faces as half-spaces.
 
     A point x is inside when normals @ x <= offsets for every face; normals (P, 3)
-    are unit and outward, offsets (P,) m.
+    are unit and outward, offsets (P,) m. surface: the true surface of a closed
+    non-convex mesh, vertices (V, 3) m and triangles (T, 3), else None (the hull is it).
     """
 
     vertices: np.ndarray
@@ -34,6 +39,7 @@ class ObjectModel:
     normals: np.ndarray
     offsets: np.ndarray
     convex: bool
+    surface: tuple | None = None
 
     @property
     def bottom(self) -> float:
@@ -77,8 +83,36 @@ def from_mesh(vertices, triangles) -> ObjectModel:
         raise ValueError(f'object mesh triangles must be (F >= 4, 3), got {triangles.shape}')
     if triangles.min() < 0 or triangles.max() >= len(vertices):
         raise ValueError('object mesh triangles index vertices that do not exist')
-    convex = bool(trimesh.Trimesh(vertices, triangles, process=False).is_convex)
-    return from_points(vertices[np.unique(triangles)], convex=convex)
+    mesh = trimesh.Trimesh(vertices, triangles, process=False)
+    convex = bool(mesh.is_convex)
+    if convex and len(triangles) > _MESH_HULL_LIMIT:
+        return _convex_mesh(vertices, triangles)
+    hull = from_points(vertices[np.unique(triangles)], convex=convex)
+    # Watertight once duplicate vertices are merged: else no inside, only the hull.
+    if convex or not trimesh.Trimesh(vertices, triangles).is_watertight:
+        return hull
+    return dataclasses.replace(hull, surface=(vertices, triangles))
+
+
+def _convex_mesh(vertices, triangles) -> ObjectModel:
+    """A convex mesh (V, 3) m, (F, 3) as its own hull: faces from its triangles."""
+    corners = vertices[triangles]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    length = np.linalg.norm(normals, axis=-1)
+    keep = length > 0.0
+    normals = normals[keep] / length[keep, None]
+    used = np.unique(triangles)
+    # Outward: the centroid of the vertices is inside a convex body.
+    outward = ((corners[keep].mean(axis=1) - vertices[used].mean(axis=0)) * normals).sum(-1)
+    normals *= np.where(outward < 0.0, -1.0, 1.0)[:, None]
+    equations = np.hstack([normals, -(normals * corners[keep, 0]).sum(-1, keepdims=True)])
+    planes = np.round(equations / _COPLANAR_TOLERANCE) * _COPLANAR_TOLERANCE
+    _, unique = np.unique(planes, axis=0, return_index=True)
+    equations = equations[np.sort(unique)]
+    remap = np.full(vertices.shape[0], -1)
+    remap[used] = np.arange(used.size)
+    return ObjectModel(vertices=vertices[used], triangles=remap[triangles[keep]],
+                       normals=equations[:, :3], offsets=-equations[:, 3], convex=True)
 
 
 def surface_distance(model: ObjectModel, points, surface_points=(), surface_triangles=()
