@@ -9,7 +9,9 @@ The layers, lowest first (a module may import its own package and lower layers o
    launcher, ROS domains);
 3. nodes: the rclpy shells over the cores (the *_node modules and the planner's CLI
    client) and each package's own tests;
-4. demos: the clients of the node graph (icub_grasp_demos) and its tests.
+4. demos and tools: the clients of the node graph (icub_grasp_demos) and what
+   watches it (icub_grasp_recorder: the ros2 bag recorder and the Foxglove bridge),
+   with their tests.
 
 Imports are read from the source with ast (nothing is imported), so the test needs no
 ROS and takes well under a second.
@@ -33,6 +35,7 @@ PACKAGE_LAYERS = {
     'icub_grasp_controller': CORE,
     'icub_node_runner': INFRASTRUCTURE,
     'icub_grasp_demos': DEMO,
+    'icub_grasp_recorder': DEMO,
 }
 NODE_MODULES = {
     'icub_hand_sim.hand_sim_node',

@@ -11,6 +11,7 @@ import pathlib
 from icub_contact_evaluator.parameters import ContactEvaluatorParameters
 from icub_grasp_controller.parameters import GraspControllerParameters
 from icub_grasp_planner.parameters import PlannerParameters
+from icub_grasp_recorder.parameters import FoxgloveBridgeParameters, RecorderParameters
 from icub_hand_description.schema import flatten, from_values
 from icub_hand_sim.parameters import HandSimParameters
 import pytest
@@ -18,14 +19,17 @@ import yaml
 
 SOURCES = pathlib.Path(__file__).resolve().parents[1] / 'ros2_ws' / 'src'
 SCHEMAS = {'hand_sim': HandSimParameters, 'contact_evaluator': ContactEvaluatorParameters,
-           'grasp_controller': GraspControllerParameters, 'planner': PlannerParameters}
+           'grasp_controller': GraspControllerParameters, 'planner': PlannerParameters,
+           'recorder': RecorderParameters, 'foxglove_bridge': FoxgloveBridgeParameters}
 # Declared by rclpy itself on every node.
 BUILT_IN = {'use_sim_time': bool}
 # The files a node loads first (its own package's); the demos' files override them.
 OWN_FILES = {'hand_sim': 'icub_hand_sim/config/hand_sim.yaml',
              'contact_evaluator': 'icub_contact_evaluator/config/contact_evaluator.yaml',
              'grasp_controller': 'icub_grasp_controller/config/grasp_controller.yaml',
-             'planner': 'icub_grasp_planner/config/planner.yaml'}
+             'planner': 'icub_grasp_planner/config/planner.yaml',
+             'recorder': 'icub_grasp_recorder/config/recorder.yaml',
+             'foxglove_bridge': 'icub_grasp_recorder/config/foxglove_bridge.yaml'}
 FILES = sorted(SOURCES.glob('*/config/*.yaml'))
 
 

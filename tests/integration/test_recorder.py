@@ -107,7 +107,8 @@ def _warm_up(client):
     """The first goal response can be lost while DDS still matches the response channel."""
     for _ in range(10):
         try:
-            assert not send_goal(client, ExecuteGrasp.Goal(), 1.0).accepted
+            outcome = wait_for_result(send_goal(client, ExecuteGrasp.Goal(), 1.0), 1.0)
+            assert outcome.result.message.startswith('invalid goal: ')
             return
         except TimeoutError:
             continue
@@ -161,19 +162,22 @@ def test_a_grasp_recorded_to_a_bag_and_served_to_foxglove(ros_node, launch, tmp_
     assert _listening_addresses(port) == ['0100007F'], _listening_addresses(port)
     with connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL], open_timeout=10) as socket:
         foxglove = FoxgloveClient(socket)
-        _grasp(ros_node, recorder, counter, cube)
+        grasp_id = _grasp(ros_node, recorder, counter, cube)
         assert recorder.stop() == 0
         foxglove_topics = foxglove.topics()
         received = dict(foxglove.received)
         foxglove.close()
     assert socket.subprotocol == SUBPROTOCOL
     assert 'bag closed' in recorder.log_text()
-    _check_bag(bag)
+    _check_bag(bag, grasp_id)
     _check_bridge(foxglove_topics, received)
 
 
-def _grasp(ros_node, recorder, counter, cube):
-    """Plan and execute a grasp of the cube to HOLD while the counter topic is published."""
+def _grasp(ros_node, recorder, counter, cube) -> bytes:
+    """Plan and execute a grasp of the cube to HOLD while the counter topic is published.
+
+    Returns the grasp goal's id.
+    """
     from icub_grasp_planner.conversions import goal_from_preset
 
     execute = ActionClient(ros_node, ExecuteGrasp, '/execute_grasp')
@@ -193,13 +197,15 @@ def _grasp(ros_node, recorder, counter, cube):
     assert len(planned.result.trajectory.points) > 1, planned.result.error_msg
     goal = ExecuteGrasp.Goal(trajectory=planned.result.trajectory,
                              strategy=ExecuteGrasp.Goal.PLANNED)
-    result = wait_for_result(send_goal(execute, goal, 10.0), 60.0).result
+    grasp = wait_for_result(send_goal(execute, goal, 10.0), 60.0)
+    result = grasp.result
     assert result.success, result.message
     assert recorder.wait_for_log('recording all 13 topics', timeout=10.0), recorder.log_text()
     time.sleep(1.0)        # the last status and feedback reach both nodes; the scene ticks
+    return bytes(grasp.goal_handle.goal_id.uuid)
 
 
-def _check_bag(bag):
+def _check_bag(bag, grasp_id: bytes):
     """The bag read by rosbags: topics, types, counts, order, and decoded messages."""
     metadata = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert metadata['relative_file_paths'] == ['grasp_bag_0.mcap']
@@ -231,8 +237,10 @@ def _check_bag(bag):
     assert tactile.taxels_per_finger == 12 and len(tactile.values) == 36
     assert max(tactile.values) > 0                        # holding: the pads are loaded
     assert any(s.data.startswith('HOLD') for s in messages['/grasp_controller/status'])
-    assert [s.status for s in messages['/execute_grasp/_action/status'][-1].status_list] == [
-        STATUS_SUCCEEDED]
+    # the warm-up goals ended ABORTED, the grasp SUCCEEDED
+    final = {bytes(s.goal_info.goal_id.uuid): s.status
+             for s in messages['/execute_grasp/_action/status'][-1].status_list}
+    assert final[grasp_id] == STATUS_SUCCEEDED
     feedback = messages['/execute_grasp/_action/feedback'][-1]
     assert feedback.feedback.phase == ExecuteGrasp.Feedback.HOLD
     assert len(messages['/planner/markers'][-1].markers) > 0

@@ -32,7 +32,7 @@ from icub_grasp_interfaces.msg import ObjectPoses, TactileArray
 from icub_grasp_planner.objects import preset, PRESET_NAMES
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
-from rcl_interfaces.msg import ParameterDescriptor
+from icub_node_runner.parameters import declare
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -40,20 +40,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from icub_grasp_recorder.definitions import complete_definition, DefinitionError
-from icub_grasp_recorder.recorder_node import DEFAULT_TOPICS
+from icub_grasp_recorder.parameters import FoxgloveBridgeParameters
 from icub_grasp_recorder.scene import (desired_forces, HandScene, Mesh, object_shape,
                                        PALM_FRAME, SCENE_TOPICS, WORLD_FRAME)
 from icub_grasp_recorder.streams import Streams
 
-PARAMETERS = {
-    'host': ('127.0.0.1', 'address the WebSocket server binds; 0.0.0.0 opens it to the network'),
-    'port': (8765, 'TCP port of the WebSocket server; 0 = any free port (logged)'),
-    'topics': (DEFAULT_TOPICS, 'topics forwarded to Foxglove as they came (CDR)'),
-    'scene_rate_hz': (20.0, 'rate of the 3D scene channels and of the forwarding of held '
-                      'messages, Hz (wall clock)'),
-    'latched_period_s': (1.0, "period at which a latched topic's last message is sent again, s"),
-    'discovery_period_s': (0.2, 'period of the look-up of publishers, wall s'),
-}
 # Topics the scene is built from, taken from the same serialized messages.
 _SCENE_TYPES = {'/joint_states': JointState, '/sim/object_poses': ObjectPoses,
                 '/hand/tactile': TactileArray, '/grasp_controller/status': String}
@@ -105,23 +96,16 @@ class FoxgloveBridgeNode(Node):
 
     def __init__(self):
         super().__init__('foxglove_bridge')
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        value = {name: self.get_parameter(name).value for name in PARAMETERS}
-        for name in ('scene_rate_hz', 'latched_period_s', 'discovery_period_s'):
-            if not value[name] > 0.0:
-                raise ValueError(f'{name} must be > 0, got {value[name]}')
-        if not 0 <= value['port'] <= 65535:
-            raise ValueError(f"port must be 0-65535, got {value['port']}")
+        params = declare(self, FoxgloveBridgeParameters)
         self._scene = HandScene(load_hand())
         self._presets = {name: preset(name).model for name in PRESET_NAMES}
         self._latest = {}                  # scene topic -> (serialized, receive ns)
         self._changed = set()
         self._latched = {}                 # latched topic -> its last message, serialized
         self._channels = {}                # topic -> foxglove.Channel
-        self._streams = Streams(self, value['topics'])
-        self._server = foxglove.start_server(name='icub-grasp', host=value['host'],
-                                             port=value['port'])
+        self._streams = Streams(self, params.topics)
+        self._server = foxglove.start_server(name='icub-grasp', host=params.host,
+                                             port=params.port)
         self._transforms = FrameTransformsChannel(SCENE_TOPICS['transforms'])
         self._hand_channel = SceneUpdateChannel(SCENE_TOPICS['hand'])
         self._taxel_channel = SceneUpdateChannel(SCENE_TOPICS['taxels'])
@@ -130,13 +114,13 @@ class FoxgloveBridgeNode(Node):
             'type': 'object', 'additionalProperties': {'type': 'number'}})
         self._desired = {name: 0.0 for name in self._scene.hand.finger_names}
         self._hand_sent = 0.0
-        self._latched_period = value['latched_period_s']
+        self._latched_period = params.latched_period_s
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(value['discovery_period_s'], self._discover, clock=steady)
-        self.create_timer(1.0 / value['scene_rate_hz'], self._on_scene_tick, clock=steady)
+        self.create_timer(params.discovery_period_s, self._discover, clock=steady)
+        self.create_timer(1.0 / params.scene_rate_hz, self._on_scene_tick, clock=steady)
         self.create_timer(self._latched_period, self._resend_latched, clock=steady)
         self._discover()
-        self.get_logger().info(f"foxglove_bridge ready on ws://{value['host']}:"
+        self.get_logger().info(f'foxglove_bridge ready on ws://{params.host}:'
                                f'{self._server.port}')
 
     def _discover(self) -> None:

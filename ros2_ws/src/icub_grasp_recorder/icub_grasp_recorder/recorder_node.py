@@ -15,30 +15,16 @@ import pathlib
 import time
 
 from icub_node_runner import run_node
-from rcl_interfaces.msg import ParameterDescriptor
+from icub_node_runner.parameters import declare
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from icub_grasp_recorder.bag import BagWriter
 from icub_grasp_recorder.definitions import DefinitionError
+from icub_grasp_recorder.parameters import RecorderParameters
 from icub_grasp_recorder.streams import Streams
 
-DEFAULT_TOPICS = [
-    '/joint_states', '/hand/motor_states', '/hand/tactile', '/hand/contacts',
-    '/hand/position_commands', '/hand/base_pose_command', '/sim/object_poses',
-    '/grasp_controller/status', '/planner/markers',
-    '/plan_grasp/_action/feedback', '/plan_grasp/_action/status',
-    '/execute_grasp/_action/feedback', '/execute_grasp/_action/status',
-]
 
-PARAMETERS = {
-    'output': ('', "bag folder to create; '' = bag_<date>-<time> in the working directory"),
-    'topics': (DEFAULT_TOPICS, 'topics to record (hidden action topics included)'),
-    'max_bag_size': (0, 'bytes after which the bag is split into a new file; 0 = no split'),
-    'compression': (True, 'zstd-compress the MCAP chunks'),
-    'discovery_period_s': (0.2, 'period of the look-up of publishers, wall s'),
-    'drain_period_s': (0.05, 'period at which the held messages are taken and written, wall s'),
-}
 
 
 def default_output(now: datetime.datetime) -> str:
@@ -51,19 +37,14 @@ class RecorderNode(Node):
 
     def __init__(self):
         super().__init__('recorder')
-        for name, (default, description) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=description))
-        value = {name: self.get_parameter(name).value for name in PARAMETERS}
-        for name in ('discovery_period_s', 'drain_period_s'):
-            if not value[name] > 0.0:
-                raise ValueError(f'{name} must be > 0, got {value[name]}')
-        output = value['output'] or default_output(datetime.datetime.now())
-        self._bag = BagWriter(pathlib.Path(output).absolute(), value['max_bag_size'],
-                              value['compression'])
-        self._streams = Streams(self, value['topics'])
+        params = declare(self, RecorderParameters)
+        output = params.output or default_output(datetime.datetime.now())
+        self._bag = BagWriter(pathlib.Path(output).absolute(), params.max_bag_size,
+                              params.compression)
+        self._streams = Streams(self, params.topics)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(value['discovery_period_s'], self._discover, clock=steady)
-        self.create_timer(value['drain_period_s'], self._drain, clock=steady)
+        self.create_timer(params.discovery_period_s, self._discover, clock=steady)
+        self.create_timer(params.drain_period_s, self._drain, clock=steady)
         self.get_logger().info(f'recorder ready: {self._bag.folder}')
         self._discover()
 
