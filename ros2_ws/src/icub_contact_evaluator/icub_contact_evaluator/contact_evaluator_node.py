@@ -19,11 +19,12 @@ import time
 from ament_index_python.packages import get_package_share_directory
 from icub_contact_evaluator.calibration import (
     calibrate, CalibrationSettings, parameters_yaml, Recording)
-from icub_contact_evaluator.contact import ContactConfig, ContactEstimate, ContactEvaluator
-from icub_contact_evaluator.contact import hall_deviation
+from icub_contact_evaluator.contact import ContactConfig, ContactEstimate
 from icub_contact_evaluator.conversions import (
     contact_state_msg, positions_by_name, stamp_to_ns, taxels_from_msg)
 from icub_contact_evaluator.filters import IntervalHandling
+from icub_contact_evaluator.loop import (
+    ContactLoop, distal_joint_names, distal_motor_names, JOINT_STATES, MOTOR_STATES)
 from icub_grasp_interfaces.msg import ContactState, TactileArray
 from icub_hand_description import load_hand
 from icub_node_runner import run_node
@@ -98,23 +99,17 @@ class ContactEvaluatorNode(Node):
         hand = load_hand()
         self._finger_names = hand.finger_names
         self._fingers = tuple(hand.fingers[name] for name in self._finger_names)
-        self._distal_joint_names = tuple(
-            joint for finger in self._fingers for joint in finger.joint_names[1:])
-        self._distal_motor_names = tuple(finger.distal_motor for finger in self._fingers)
+        self._distal_joint_names = distal_joint_names(self._fingers)
+        self._distal_motor_names = distal_motor_names(self._fingers)
         self._taxels_per_finger = len(hand.fingertip.taxel_positions)
         for name, (default, description) in _PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=description))
         config, self._stale_timeout = config_from_values(
             {name: self.get_parameter(name).value for name in _PARAMETERS},
             len(self._finger_names))
-        self._evaluator = ContactEvaluator(config)
-        self._last_estimate: ContactEstimate | None = None
-        self._distal_joints: np.ndarray | None = None     # (F, 2) rad
-        self._distal_motors: np.ndarray | None = None     # (F,) rad
-        # Stamps (ns) of the joint and motor states in use; node-clock time of the last
-        # tactile sample.
-        self._input_stamps_ns = {'/joint_states': None, '/hand/motor_states': None}
-        self._last_tactile_time = None
+        # The loop step (inputs held, eqs. 18-21), shared with the batch engine.
+        self._loop = ContactLoop(self._fingers, config, self._stale_timeout)
+        self._last_tactile_time = None      # node-clock time of the last tactile sample
         self._sample_sink = sample_sink
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._publisher = (self.create_publisher(ContactState, '/hand/contacts',
@@ -147,8 +142,7 @@ class ContactEvaluatorNode(Node):
             config, stale_timeout = config_from_values(values, len(self._finger_names))
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
-        self._evaluator = ContactEvaluator(config)
-        self._last_estimate = None
+        self._loop.reconfigure(config, stale_timeout)
         if stale_timeout != self._stale_timeout:
             self._stale_timeout = stale_timeout
             self.destroy_timer(self._watchdog)
@@ -156,32 +150,23 @@ class ContactEvaluatorNode(Node):
         self.get_logger().info('parameters changed: contact evaluator restarted')
         return SetParametersResult(successful=True)
 
-    def _late_inputs(self, stamp_ns: int) -> list[str]:
-        """Joint and motor topics whose state is missing or stamped far from stamp_ns."""
-        # Both directions: after a sim reset the clock restarts behind the old stamps.
-        timeout_ns = self._stale_timeout * 1e9
-        return [topic for topic, input_ns in self._input_stamps_ns.items()
-                if input_ns is None or abs(stamp_ns - input_ns) > timeout_ns]
-
     def _use_joint_states(self, msg: JointState) -> None:
         try:
-            positions = positions_by_name(msg, self._distal_joint_names, '/joint_states')
+            positions = positions_by_name(msg, self._distal_joint_names, JOINT_STATES)
         except ValueError as error:
             self.get_logger().warning(f'dropped a message: {error}',
                                       throttle_duration_sec=_LOG_THROTTLE_S)
             return
-        self._distal_joints = positions.reshape(len(self._fingers), 2)
-        self._input_stamps_ns['/joint_states'] = stamp_to_ns(msg.header.stamp)
+        self._loop.use_joints(stamp_to_ns(msg.header.stamp), positions)
 
     def _use_motor_states(self, msg: JointState) -> None:
         try:
-            self._distal_motors = positions_by_name(msg, self._distal_motor_names,
-                                                    '/hand/motor_states')
+            positions = positions_by_name(msg, self._distal_motor_names, MOTOR_STATES)
         except ValueError as error:
             self.get_logger().warning(f'dropped a message: {error}',
                                       throttle_duration_sec=_LOG_THROTTLE_S)
             return
-        self._input_stamps_ns['/hand/motor_states'] = stamp_to_ns(msg.header.stamp)
+        self._loop.use_motors(stamp_to_ns(msg.header.stamp), positions)
 
     def _on_tactile(self, msg: TactileArray) -> None:
         try:
@@ -196,27 +181,24 @@ class ContactEvaluatorNode(Node):
         if (motors := self._motor_reader.take_newest()) is not None:
             self._use_motor_states(motors)
         stamp_ns = stamp_to_ns(msg.header.stamp)
-        late = self._late_inputs(stamp_ns)
-        hall_known = self._distal_joints is not None and self._distal_motors is not None
-        hall = (hall_deviation(self._fingers, self._distal_joints, self._distal_motors)  # eq. (20)
-                if hall_known else np.zeros(len(self._fingers)))
+        previous = self._loop.last_estimate
         try:
-            estimate = self._evaluator.update(stamp_ns, taxels, hall)
+            sample = self._loop.step(stamp_ns, taxels)
         except ValueError as error:
             self.get_logger().warning(f'dropped a tactile sample: {error}',
                                       throttle_duration_sec=_LOG_THROTTLE_S)
             return
-        if estimate.interval_handling is IntervalHandling.RESET and self._last_estimate:
+        estimate, late = sample.estimate, list(sample.late)
+        if estimate.interval_handling is IntervalHandling.RESET and previous:
             self.get_logger().info('gap or restart in /hand/tactile: high-pass filter reset',
                                    throttle_duration_sec=_LOG_THROTTLE_S)
-        self._last_estimate = estimate
         if late:
             self.get_logger().warning(
                 f'no recent message on {", ".join(late)} (time-out {self._stale_timeout} s): '
                 'contact state marked stale', throttle_duration_sec=_LOG_THROTTLE_S)
         elif self._sample_sink is not None:
-            self._sample_sink(stamp_ns, taxels, self._distal_joints.copy(),
-                              self._distal_motors.copy())
+            self._sample_sink(stamp_ns, taxels, self._loop.distal_joints.copy(),
+                              self._loop.distal_motors.copy())
         if self._publisher is not None:
             self._publisher.publish(contact_state_msg(msg.header, self._finger_names, estimate,
                                                       stale=bool(late)))
@@ -238,7 +220,7 @@ class ContactEvaluatorNode(Node):
         if self._publisher is None:
             return
         count = len(self._fingers)
-        estimate = self._last_estimate or ContactEstimate(
+        estimate = self._loop.last_estimate or ContactEstimate(
             in_contact=np.zeros(count, dtype=bool), source=np.zeros(count, dtype=int),
             tactile_force=np.zeros(count), force_disturbance=np.zeros(count),
             hall_deviation=np.zeros(count), interval_handling=IntervalHandling.RESET)

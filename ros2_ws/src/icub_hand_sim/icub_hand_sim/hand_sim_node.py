@@ -33,7 +33,8 @@ from std_srvs.srv import Trigger
 from icub_hand_sim.conversions import pose_from_msg, pose_to_msg, scene_object_from_msg, stamp
 from icub_hand_sim.mjcf import ModelOptions
 from icub_hand_sim.scene import STANDARD_SCENES
-from icub_hand_sim.simulator import HandSimulator, set_warning_handler, SimConfig
+from icub_hand_sim.simulator import HandSimulator, SensorReadings, set_warning_handler, \
+    SimConfig
 
 COMMAND_TOPIC = '/hand/position_commands'
 LOG_THROTTLE_S = 2.0
@@ -358,9 +359,9 @@ class HandSimNode(Node):
             try:
                 with self._lock:
                     diverged = self.sim.diverged
-                    self.sim.step_control_period(step_callback=self._publish_clock,
-                                                 callback_every=clock_every)
-                    messages = self._sensor_messages()
+                    readings = self.sim.step_period(step_callback=self._publish_clock,
+                                                    callback_every=clock_every)
+                    messages = self._sensor_messages(readings)
                     self._sync_viewer()
                 if self.sim.diverged != diverged:
                     self.get_logger().error('the physics diverged: scene reset to its '
@@ -386,30 +387,29 @@ class HandSimNode(Node):
             else:
                 next_wall = time.monotonic()
 
-    def _sensor_messages(self):
-        """JointState (joints), JointState (motors), TactileArray, ObjectPoses, now."""
-        header_stamp = stamp(self.sim.time)
+    def _sensor_messages(self, readings: SensorReadings):
+        """JointState (joints), JointState (motors), TactileArray, ObjectPoses of readings."""
+        header_stamp = stamp(readings.time)
         joints = JointState()
         joints.header.stamp = header_stamp
         joints.name = list(self.hand.joint_names)
-        joints.position = self.sim.joint_positions().tolist()
-        joints.velocity = self.sim.joint_velocities().tolist()
+        joints.position = readings.joint_positions.tolist()
+        joints.velocity = readings.joint_velocities.tolist()
         motors = JointState()
         motors.header.stamp = header_stamp
         motors.name = list(self.hand.motor_names)
-        motors.position = self.sim.motor_positions().tolist()
-        motors.velocity = self.sim.motor_velocities().tolist()
-        motors.effort = self.sim.motor_efforts().tolist()
+        motors.position = readings.motor_positions.tolist()
+        motors.velocity = readings.motor_velocities.tolist()
+        motors.effort = readings.motor_efforts.tolist()
         tactile = TactileArray()
         tactile.header.stamp = header_stamp
         tactile.finger_names = list(self.hand.finger_names)
-        readings = self.sim.tactile()
-        tactile.taxels_per_finger = readings.shape[1]
-        tactile.values = array.array('B', readings.tobytes())
+        tactile.taxels_per_finger = readings.tactile.shape[1]
+        tactile.values = array.array('B', readings.tactile.tobytes())
         objects = ObjectPoses()
         objects.header.stamp = header_stamp
         objects.header.frame_id = 'world'
-        poses = {ObjectPoses.PALM_ID: self.sim.base_pose(), **self.sim.object_poses()}
+        poses = {ObjectPoses.PALM_ID: readings.base_pose, **readings.object_poses}
         for object_id, (position, quat) in poses.items():
             objects.object_ids.append(object_id)
             objects.poses.append(pose_to_msg(position, quat))

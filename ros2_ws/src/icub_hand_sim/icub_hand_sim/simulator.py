@@ -77,6 +77,26 @@ class SimConfig:
         _check_pose(self.initial_base_position, self.initial_base_quat_xyzw, 'initial_base')
 
 
+@dataclass(frozen=True)
+class SensorReadings:
+    """What the hand's sensors read at the end of one control period (the node publishes it).
+
+    Arrays in the description's orders: joints (11,) rad and rad/s, motors (8,) rad,
+    rad/s and N m, tactile (3, 12) uint8; poses are world-frame (position (3,) m,
+    quaternion (4,) xyzw): base_pose the palm's, object_poses by object id.
+    """
+
+    time: float                         # s of sim time
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+    motor_positions: np.ndarray
+    motor_velocities: np.ndarray
+    motor_efforts: np.ndarray
+    tactile: np.ndarray
+    base_pose: tuple
+    object_poses: dict
+
+
 def _check_pose(position, quat_xyzw, name: str) -> tuple[np.ndarray, np.ndarray]:
     """Position (3,) and unit quaternion (4,) xyzw as arrays; ValueError naming the field."""
     position = np.asarray(position, dtype=float)
@@ -311,6 +331,25 @@ class HandSimulator:
         # The pad's silicone and the sensor's sampling average the period's forces.
         self._taxel_forces = self._spread_over_taxels(samples)
         self._tactile = self.tactile_model.read(self._taxel_forces)
+
+    def step_period(self, step_callback: Callable[[float], None] | None = None,
+                    callback_every: int = 1) -> SensorReadings:
+        """The simulator's loop step: one control period with the targets set, then readings.
+
+        hand_sim_node and the batch engine both step the hand with this; see
+        step_control_period for the callback.
+        """
+        self.step_control_period(step_callback=step_callback, callback_every=callback_every)
+        return self.readings()
+
+    def readings(self) -> SensorReadings:
+        """Every sensor stream's values now (end of the last control period)."""
+        return SensorReadings(
+            time=self.time, joint_positions=self.joint_positions(),
+            joint_velocities=self.joint_velocities(), motor_positions=self.motor_positions(),
+            motor_velocities=self.motor_velocities(), motor_efforts=self.motor_efforts(),
+            tactile=self.tactile(), base_pose=self.base_pose(),
+            object_poses=self.object_poses())
 
     def _spread_over_taxels(self, samples: list) -> np.ndarray:
         """Normal force (3, 12) N on each taxel, averaged over the steps' sensordata samples.

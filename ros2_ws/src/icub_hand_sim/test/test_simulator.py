@@ -230,3 +230,19 @@ def test_divergence_resets_the_scene_and_keeps_time_monotonic(hand, tmp_path, mo
     assert sim.diverged == 1
     assert sim.time >= before
     np.testing.assert_array_equal(sim.data.qpos, initial_qpos)
+
+
+def test_step_period_returns_the_readings_of_the_period(hand):
+    stepped = HandSimulator(hand, SimConfig(seed=3), [cube()])
+    twin = HandSimulator(hand, SimConfig(seed=3), [cube()])
+    targets = twin.motor_targets() + 0.2
+    stepped.set_motor_targets(targets)
+    readings = stepped.step_period()
+    twin.step_control_period(targets)
+    assert readings.time == pytest.approx(twin.time) and readings.time > 0.0
+    np.testing.assert_array_equal(readings.joint_positions, twin.joint_positions())
+    np.testing.assert_array_equal(readings.motor_positions, twin.motor_positions())
+    np.testing.assert_array_equal(readings.motor_efforts, twin.motor_efforts())
+    np.testing.assert_array_equal(readings.tactile, twin.tactile())
+    np.testing.assert_array_equal(readings.base_pose[0], twin.base_pose()[0])
+    assert readings.object_poses.keys() == twin.object_poses().keys()
