@@ -10,6 +10,7 @@ palm; judge by the paper's three criteria; open; retreat.
 import contextlib
 from dataclasses import dataclass
 import time
+from typing import TYPE_CHECKING
 
 from geometry_msgs.msg import Pose as PoseMsg
 from geometry_msgs.msg import Vector3
@@ -22,10 +23,12 @@ from icub_hand_sim.arm_motion import travel_time
 import numpy as np
 
 from icub_grasp_demos.contacts import fingertip_contacts
-from icub_grasp_demos.node_client import NodeClient
 from icub_grasp_demos.poses import Pose
 from icub_grasp_demos.protocol import (CRITERIA, HoldRecord, judge_grasp, Judgement,
                                        max_relative_displacement)
+
+if TYPE_CHECKING:   # the batch engine drives a Grasper without rclpy (batch.SimClient)
+    from icub_grasp_demos.node_client import NodeClient
 
 
 # s of sim time that hand_sim runs free of lockstep beyond a hold's or move's expected end
@@ -143,7 +146,7 @@ def object_size(preset: ObjectPreset) -> float:
 class Grasper:
     """Runs the grasp procedure through a NodeClient."""
 
-    def __init__(self, client: NodeClient, settings: GraspSettings):
+    def __init__(self, client: 'NodeClient', settings: GraspSettings):
         self.client = client
         self.settings = settings
         self.hand = load_hand()
