@@ -13,6 +13,7 @@ import pathlib
 import sys
 import time
 
+from icub_grasp_interfaces.action import ExecuteGrasp
 from icub_grasp_planner.objects import preset as object_preset
 import numpy as np
 
@@ -25,6 +26,7 @@ from icub_grasp_demos.protocol import experiment_a_trials, hold_fields, mean_poi
 from icub_grasp_demos.report import CsvLog, summarise_trials, table_ii_markdown, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
+STRATEGIES = {'planned': ExecuteGrasp.Goal.PLANNED, 'baseline': ExecuteGrasp.Goal.BASELINE}
 
 
 def parse_args(argv):
@@ -36,11 +38,26 @@ def parse_args(argv):
     parser.add_argument('--levels', nargs='+', default=list(OFFSET_LEVELS),
                         choices=list(OFFSET_LEVELS), help='offset levels (default: all)')
     parser.add_argument('--trials', type=int, default=4, help='trials per offset level')
+    parser.add_argument('--strategies', nargs='+', default=['planned'], choices=list(STRATEGIES),
+                        help="grasp strategies (default: planned; Table II is the first's)")
     parser.add_argument('--hold', type=float, default=10.0, help='hold time, s of sim time')
     parser.add_argument('--hardness', type=float, default=0.0,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
     parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
+    add_engine_options(parser)
     return parser.parse_args(argv)
+
+
+def add_engine_options(parser) -> None:
+    """--engine, --workers and --cluster (experiment_a and experiment_b)."""
+    parser.add_argument('--engine', choices=('graph', 'batch'), default='graph',
+                        help='graph: through the running node graph (default); batch: the '
+                        "nodes' cores in this process and its workers (icub_grasp_demos.batch)")
+    parser.add_argument('--workers', type=int, default=None,
+                        help='batch: local worker processes (default: every core)')
+    parser.add_argument('--cluster', metavar='ADDRESS',
+                        help='batch: run the trials on a Dask cluster instead: its scheduler '
+                        'address (tcp://127.0.0.1:8786) or local:N (N workers on 127.0.0.1)')
 
 
 def _mm(points) -> list:
@@ -60,49 +77,119 @@ def run_trials(client: NodeClient, args) -> int:
         preset = object_preset(name)
         true_pose = yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
         plan = grasper.plan(preset)
-        plans[name] = {'planning_time_s': plan.result.planning_time,
-                       'wall_time_s': plan.wall_time,
-                       'piope_coverage': plan.result.piope_coverage,
-                       'mean_grasp_point_error_mm': plan.result.mean_grasp_point_error * 1e3,
-                       'required_piope_mm': _mm(preset.required_piope),
-                       'theta0': list(plan.result.theta0), 'alpha': list(plan.result.alpha),
-                       'beta': list(plan.result.beta)}
-        desired = np.asarray(preset.grasp_points)
-        for trial in experiment_a_trials(preset.required_piope, args.levels, args.trials):
+        plans[name] = plan_fields(preset, plan.result, plan.wall_time)
+        for strategy, trial in _trials(preset, args):
             estimated = estimate_for_offset(preset, true_pose, trial.offset)
             grasper.new_scene([scene_object(name, preset, true_pose)])
-            outcome = grasper.grasp(preset, name, estimated, plan)
-            measured = np.array([outcome.contacts.get(f, np.full(3, np.nan))
-                                 for f in preset.finger_names])
-            predicted = plan.sample_contacts(trial.offset)
-            distance = mean_point_distance(desired, measured) if outcome.contacts else np.nan
-            model_error = (mean_point_distance(predicted, measured)
-                           if outcome.contacts and predicted.shape == measured.shape else np.nan)
-            row = {
-                'object': name, 'level': trial.level, 'label': trial.label,
-                'trial': trial.index, 'offset_mm': _mm(trial.offset),
-                'success': outcome.judgement.success, 'failed': outcome.failed_text,
-                'controller_message': outcome.message,
-                'contact_distance_mm': distance * 1e3,
-                'predicted_to_measured_mm': model_error * 1e3,
-                'measured_contacts_mm': _mm(measured), 'predicted_contacts_mm': _mm(predicted),
-                **hold_fields(outcome.record),
-                'execute_wall_s': outcome.execute_time,
-            }
+            outcome = grasper.grasp(preset, name, estimated, plan, STRATEGIES[strategy])
+            row = trial_row(name, preset, plan, trial, outcome, strategy)
             rows.append(row)
             trial_log.append(row)
-            verdict = 'ok' if row['success'] else f'FAILED ({row["failed"]})'
-            print(f'[experiment_a] {name} {trial.label} #{trial.index + 1}: {verdict}, '
-                  f'contact distance {row["contact_distance_mm"]:.1f} mm, displacement '
-                  f'{row["max_displacement_mm"]:.1f} mm ({time.monotonic() - start:.0f} s)',
-                  flush=True)
+            _print_row(row, start)
     grasper.finish()
     trial_log.close()
-    summary = summarise_trials(rows)
+    return write_report(args, rows, plans, start)
+
+
+def _trials(preset, args) -> list:
+    """(strategy, Trial) of one object, strategy after strategy."""
+    return [(strategy, trial) for strategy in args.strategies
+            for trial in experiment_a_trials(preset.required_piope, args.levels, args.trials)]
+
+
+def trial_row(name: str, preset, plan, trial, outcome, strategy: str = 'planned') -> dict:
+    """One row of trials.csv: a trial's offset, judgement and contacts (mm)."""
+    desired = np.asarray(preset.grasp_points)
+    measured = np.array([outcome.contacts.get(f, np.full(3, np.nan))
+                         for f in preset.finger_names])
+    predicted = plan.sample_contacts(trial.offset)
+    distance = mean_point_distance(desired, measured) if outcome.contacts else np.nan
+    model_error = (mean_point_distance(predicted, measured)
+                   if outcome.contacts and predicted.shape == measured.shape else np.nan)
+    return {
+        'object': name, 'strategy': strategy, 'level': trial.level, 'label': trial.label,
+        'trial': trial.index, 'offset_mm': _mm(trial.offset),
+        'success': outcome.judgement.success, 'failed': outcome.failed_text,
+        'controller_message': outcome.message,
+        'contact_distance_mm': distance * 1e3,
+        'predicted_to_measured_mm': model_error * 1e3,
+        'measured_contacts_mm': _mm(measured), 'predicted_contacts_mm': _mm(predicted),
+        **hold_fields(outcome.record),
+        'execute_wall_s': outcome.execute_time,
+    }
+
+
+def plan_fields(preset, result, wall_time: float) -> dict:
+    """A plan's entry of experiment_a.json."""
+    return {'planning_time_s': result.planning_time, 'wall_time_s': wall_time,
+            'piope_coverage': result.piope_coverage,
+            'mean_grasp_point_error_mm': result.mean_grasp_point_error * 1e3,
+            'required_piope_mm': _mm(preset.required_piope),
+            'theta0': list(result.theta0), 'alpha': list(result.alpha),
+            'beta': list(result.beta)}
+
+
+def _print_row(row: dict, start: float, stream=None) -> None:
+    verdict = 'ok' if row['success'] else f'FAILED ({row["failed"]})'
+    print(f'[experiment_a] {row["object"]} {row["label"]} #{row["trial"] + 1}: {verdict}, '
+          f'contact distance {row["contact_distance_mm"]:.1f} mm, displacement '
+          f'{row["max_displacement_mm"]:.1f} mm ({time.monotonic() - start:.0f} s)',
+          flush=True, file=stream)
+
+
+def run_batch(args) -> int:
+    """Every trial on the batch engine (see icub_grasp_demos.batch); 0 when all ran."""
+    from icub_grasp_demos import batch
+    from icub_grasp_demos.sweep import progress, Runner
+
+    start = time.monotonic()
+    args.results.mkdir(parents=True, exist_ok=True)
+    parameters = batch.node_parameters()
+    hand = batch.load_hand()
+    planned = time.monotonic()
+    results = batch.plan_presets(args.objects, GraspSettings().plan_seed, parameters)
+    plan_wall = (time.monotonic() - planned) / max(1, len(args.objects))
+    specs, trials, plans = [], {}, {}
+    previous = None         # the open posture the node graph's controller would hold
+    waypoints = batch.controller_config(hand, parameters['grasp_controller']).baseline.waypoints
+    for name in args.objects:
+        preset = object_preset(name)
+        plans[name] = plan_fields(preset, results[name], plan_wall)
+        for strategy, trial in _trials(preset, args):
+            key = (name, strategy, trial.level, trial.index)
+            trials[key] = trial
+            specs.append(batch.TrialSpec(
+                object=name, offset=tuple(trial.offset), strategy=STRATEGIES[strategy],
+                hold=args.hold, hardness=args.hardness, open_posture=previous, key=key))
+            previous = batch.open_posture_after(hand, results[name], STRATEGIES[strategy],
+                                                waypoints)
+    rows = {}
+    trial_log = CsvLog(args.results / 'trials.csv')      # a row as each trial ends
+    with Runner(parameters, results, args.workers, args.cluster) as runner, \
+            progress(len(specs), 'experiment_a') as bar:
+        print(f'[experiment_a] batch engine: {len(specs)} trials on {runner.description}',
+              flush=True)
+        for result in runner.run(specs):
+            key = result.spec.key
+            name = key[0]
+            row = trial_row(name, object_preset(name), batch.as_plan(name, results[name]),
+                            trials[key], result.outcome, key[1])
+            rows[key] = row
+            trial_log.append(row)
+            if bar.disable:
+                _print_row(row, start)
+            bar.update()
+    trial_log.close()
+    return write_report(args, [rows[spec.key] for spec in specs], plans, start)
+
+
+def write_report(args, rows: list, plans: dict, start: float) -> int:
+    """experiment_a.json and table_ii.md of the trials' rows; 0."""
+    summary = summarise_trials([r for r in rows if r['strategy'] == args.strategies[0]])
     wall = time.monotonic() - start
     write_json(args.results / 'experiment_a.json',
                {'trials': rows, 'summary': summary, 'plans': plans, 'wall_time_s': wall,
-                'hold_s': args.hold})
+                'hold_s': args.hold, 'engine': args.engine})
     table = table_ii_markdown(summary)
     (args.results / 'table_ii.md').write_text(
         f'# Experiment A (paper Table II): success, mean desired-to-actual contact '
@@ -118,5 +205,6 @@ def run_trials(client: NodeClient, args) -> int:
 def main(argv=None):
     """Console script."""
     args = parse_args(sys.argv[1:] if argv is None else argv)
-
+    if args.engine == 'batch':
+        sys.exit(run_batch(args))
     sys.exit(run(lambda client: run_trials(client, args), 'experiment_a'))

@@ -26,7 +26,9 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
     scene_object
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
-from icub_grasp_demos.protocol import grasp_region, grasped_at_edge, grid_cell, region_area
+from icub_grasp_demos.experiment_a import add_engine_options
+from icub_grasp_demos.protocol import grasp_region, grasp_region_waves, grasped_at_edge, \
+    grid_cell, region_area
 from icub_grasp_demos.report import CsvLog, plot_piope, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
@@ -62,6 +64,7 @@ def parse_args(argv):
     earlier.add_argument('--combine', nargs='+', type=pathlib.Path, metavar='FOLDER',
                          help='run nothing: report the results of earlier runs (their '
                          'experiment_b.json, e.g. one run per strategy) together')
+    add_engine_options(parser)
     return parser.parse_args(argv)
 
 
@@ -98,6 +101,60 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, e
         return outcome.judgement.success
 
     return grasp_region(is_grasped, args.step, extent, args.full_grid)
+
+
+class BatchMapper:
+    """map_region on the batch engine: the flood fill's waves fanned out over a Runner."""
+
+    def __init__(self, runner, plans: dict, hand, waypoints):
+        self.runner = runner
+        self.plans = plans
+        self.hand = hand
+        self.waypoints = waypoints
+        self.previous = None            # the open posture the graph's controller would hold
+
+    def map_region(self, preset, strategy: str, args, extent, grid_log: CsvLog, known: dict,
+                   start: float) -> dict:
+        """As map_region, one wave of untested offsets at a time."""
+        from icub_grasp_demos import batch
+        from icub_grasp_demos.sweep import progress
+
+        code = STRATEGIES[strategy]
+        steady = batch.open_posture_after(self.hand, self.plans[preset.name], code,
+                                          self.waypoints)
+        bar = progress(None, f'{preset.name} {strategy}')
+
+        def are_grasped(offsets) -> list:
+            answers, specs = {}, []
+            for offset_xy in offsets:
+                cell = grid_cell(offset_xy[0], offset_xy[1], args.step)
+                if cell in known:
+                    grid_log.append(known[cell])
+                    answers[cell] = known[cell]['success']
+                    continue
+                specs.append(batch.TrialSpec(
+                    object=preset.name, offset=(offset_xy[0], offset_xy[1], 0.0),
+                    strategy=code, hold=args.hold, hardness=args.hardness, measure=False,
+                    open_posture=self.previous, key=cell))
+                self.previous = steady
+            for result in self.runner.run(specs):
+                x, y = result.spec.offset[:2]
+                outcome = result.outcome
+                grid_log.append(grid_row(preset.name, strategy, x * 1e3, y * 1e3,
+                                         outcome.judgement.success, outcome.failed_text))
+                answers[result.spec.key] = outcome.judgement.success
+                bar.update()
+                if bar.disable:
+                    print(f'[experiment_b] {preset.name} {strategy} offset ({x * 1e3:+.1f}, '
+                          f'{y * 1e3:+.1f}) mm: '
+                          f'{"ok" if outcome.judgement.success else outcome.failed_text} '
+                          f'({time.monotonic() - start:.0f} s)', flush=True)
+            return [answers[grid_cell(o[0], o[1], args.step)] for o in offsets]
+
+        try:
+            return grasp_region_waves(are_grasped, args.step, extent, args.full_grid)
+        finally:
+            bar.close()
 
 
 def run_settings(args) -> dict:
@@ -207,10 +264,11 @@ def combine(args) -> int:
     return 0
 
 
-def run_grid(client: NodeClient, args) -> int:
+def run_grid(client: NodeClient | None, args) -> int:
     """Map the actual PIOPE of every object and strategy.
 
     Returns 0, or 1 on a node failure, or 2 when the run to resume does not fit this one.
+    client None: on the batch engine (args.engine 'batch').
     """
     start = time.monotonic()
     settings = run_settings(args)
@@ -223,9 +281,35 @@ def run_grid(client: NodeClient, args) -> int:
         except ValueError as error:
             print(f'[experiment_b] cannot resume {args.resume}: {error}', file=sys.stderr)
             return 2
+    if client is None:
+        return _run_grid_batch(args, start, settings, earlier_plans, known)
     client.wait_ready(args.ready_timeout)
     client.wait_for_subscribers()
     grasper = Grasper(client, GraspSettings(hold_time=args.hold, hardness=args.hardness))
+    return _map_all(args, start, settings, earlier_plans, known, grasper.plan,
+                    lambda *a: map_region(grasper, *a), grasper.finish)
+
+
+def _run_grid_batch(args, start, settings, earlier_plans, known) -> int:
+    from icub_grasp_demos import batch
+    from icub_grasp_demos.sweep import Runner
+
+    parameters = batch.node_parameters()
+    hand = batch.load_hand()
+    results = batch.plan_presets(args.objects, GraspSettings().plan_seed, parameters)
+    waypoints = batch.controller_config(hand, parameters['grasp_controller']).baseline.waypoints
+    with Runner(parameters, results, args.workers, args.cluster) as runner:
+        print(f'[experiment_b] batch engine on {runner.description}', flush=True)
+        mapper = BatchMapper(runner, results, hand, waypoints)
+        return _map_all(
+            args, start, settings, earlier_plans, known,
+            lambda preset: batch.as_plan(preset.name, results[preset.name]),
+            lambda preset, true_pose, plan, *rest: mapper.map_region(preset, *rest),
+            lambda: None)
+
+
+def _map_all(args, start, settings, earlier_plans, known, plan_of, map_one, finish) -> int:
+    """Every object's and strategy's map, the files and the report (both engines)."""
     args.results.mkdir(parents=True, exist_ok=True)
     run = {**settings, 'plans': {}}
     grid_log = CsvLog(args.results / GRID_FILE)
@@ -233,21 +317,21 @@ def run_grid(client: NodeClient, args) -> int:
     for name in args.objects:
         preset = object_preset(name)
         true_pose = yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
-        plan = grasper.plan(preset)
+        plan = plan_of(preset)
         run['plans'][name] = plan_parameters(plan)
         write_json(args.results / RUN_FILE, run)
         if name in earlier_plans and earlier_plans[name] != run['plans'][name]:
             print(f'[experiment_b] cannot resume {args.resume}: its {name} plan differs from '
                   'the one made now (other planner settings?)', file=sys.stderr)
-            grasper.finish()
+            finish()
             grid_log.close()
             return 2
         extent = np.asarray(preset.required_piope[:2]) * args.extent
         regions = {}
         for strategy in args.strategies:
             cells = known.get((name, strategy), {})
-            regions[strategy] = map_region(grasper, preset, true_pose, plan, strategy, args,
-                                           extent, grid_log, cells, start)
+            regions[strategy] = map_one(preset, true_pose, plan, strategy, args, extent,
+                                        grid_log, cells, start)
             reused += len(cells.keys() & regions[strategy].keys())
         at_edge = {s: grasped_at_edge(r, args.step, extent) for s, r in regions.items()}
         for strategy in (s for s, edge in at_edge.items() if edge):
@@ -258,14 +342,14 @@ def run_grid(client: NodeClient, args) -> int:
             args.results, name, preset.required_piope, args.step,
             {s: [k for k, ok in r.items() if ok] for s, r in regions.items()},
             {s: len(r) for s, r in regions.items()}, at_edge)
-    grasper.finish()
+    finish()
     grid_log.close()
     wall = time.monotonic() - start
     if args.resume is not None:
         print(f'[experiment_b] {reused} offsets reused from {args.resume}')
     write_json(args.results / 'experiment_b.json',
                {'objects': results, 'step_mm': args.step * 1e3, 'hold_s': args.hold,
-                'full_grid': args.full_grid, 'wall_time_s': wall,
+                'full_grid': args.full_grid, 'wall_time_s': wall, 'engine': args.engine,
                 'resumed_from': None if args.resume is None else str(args.resume),
                 'reused_offsets': reused})
     print(f'[experiment_b] done in {wall:.0f} s')
@@ -278,5 +362,7 @@ def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     if args.combine:
         sys.exit(combine(args))
+    if args.engine == 'batch':
+        sys.exit(run_grid(None, args))
 
     sys.exit(run(lambda client: run_grid(client, args), 'experiment_b'))

@@ -182,6 +182,36 @@ def grasp_region(is_grasped: Callable[[np.ndarray], bool], step: float, extent,
     return results
 
 
+def grasp_region_waves(are_grasped: Callable[[list], list], step: float, extent,
+                       full_grid: bool = False) -> dict[tuple[int, int], bool]:
+    """grasp_region's map with the tests in waves: are_grasped([(2,) m offsets]) -> [bool].
+
+    The flood fill's wave after wave (each the untested 4-neighbours of the last
+    wave's successes), so that the tests of one wave may run in parallel; it tests the
+    same cells as grasp_region, which is the reference.
+    """
+    limit = _grid_limits(extent, step)
+    if full_grid:
+        cells = [grid_cell(x, y, step) for x, y in grid_offsets(extent, step)]
+        answers = are_grasped([np.array(cell, dtype=float) * step for cell in cells])
+        return {cell: bool(ok) for cell, ok in zip(cells, answers)}
+    results: dict[tuple[int, int], bool] = {}
+    wave = [(0, 0)]
+    while wave:
+        wave = [key for key in dict.fromkeys(wave) if key not in results
+                and abs(key[0]) <= limit[0] and abs(key[1]) <= limit[1]]
+        if not wave:
+            break
+        answers = are_grasped([np.array(key, dtype=float) * step for key in wave])
+        successors = []
+        for (i, j), ok in zip(wave, answers):
+            results[(i, j)] = bool(ok)
+            if ok:
+                successors.extend([(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)])
+        wave = successors
+    return results
+
+
 def grasped_at_edge(results: dict[tuple[int, int], bool], step: float, extent) -> bool:
     """Whether a grasped cell lies on the grid's edge: the region may reach beyond it."""
     limit = _grid_limits(extent, step)

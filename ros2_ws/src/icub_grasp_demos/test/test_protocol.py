@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from icub_grasp_demos.poses import object_in_palm, Pose, PALM_DOWN
-from icub_grasp_demos.protocol import (experiment_a_trials, grasp_region, grasped_at_edge,
-                                       grid_offsets,
+from icub_grasp_demos.protocol import (experiment_a_trials, grasp_region, grasp_region_waves,
+                                       grasped_at_edge, grid_offsets,
                                        HoldRecord, judge_grasp, max_relative_displacement,
                                        mean_point_distance, OFFSET_LEVELS, region_area)
 
@@ -132,3 +132,25 @@ def test_a_region_on_the_grid_edge_is_reported():
     wide = grasp_region(lambda offset: abs(offset[1]) <= 0.001, 0.001, (0.004, 0.004))
     assert grasped_at_edge(wide, 0.001, (0.004, 0.004))     # x runs on beyond +-4 mm
     assert not grasped_at_edge({(4, 0): False, (0, 0): True}, 0.001, (0.004, 0.004))
+
+
+@pytest.mark.parametrize('full_grid', [False, True])
+@pytest.mark.parametrize('shape', ['ellipse', 'ring', 'notched', 'none'])
+def test_flood_fill_in_waves_tests_the_same_cells_as_the_reference(shape, full_grid):
+    def grasped(offset):
+        x, y = np.asarray(offset) / 0.001
+        return {'ellipse': (x / 3.5) ** 2 + (y / 2.5) ** 2 <= 1.0,
+                'ring': 1.5 <= np.hypot(x, y) <= 4.0 or (abs(y) < 0.5 and x <= 2.0),
+                'notched': abs(x) <= 5 and abs(y) <= 3 and not (x > 0 and abs(y) < 1),
+                'none': False}[shape]
+
+    waves = []
+
+    def in_waves(offsets):
+        waves.append(len(offsets))
+        return [grasped(offset) for offset in offsets]
+
+    reference = grasp_region(grasped, 0.001, (0.008, 0.006), full_grid)
+    region = grasp_region_waves(in_waves, 0.001, (0.008, 0.006), full_grid)
+    assert region == reference and sum(waves) == len(reference)
+    assert len(waves) == 1 if full_grid or shape == 'none' else len(waves) > 3
