@@ -463,7 +463,7 @@ def open_posture_after(hand, plan: PlanGrasp.Result | None, strategy: int, basel
 
 
 class World:
-    """One worker's hand, simulator and parameters, reused trial after trial."""
+    """One worker's hand description, parameters and plans, reused trial after trial."""
 
     def __init__(self, parameters: dict, plans: dict):
         set_warning_handler(lambda message: None)
@@ -471,14 +471,16 @@ class World:
         self.parameters = parameters
         self.plans = plans
         self.config = sim_config(parameters['hand_sim'])
-        self.sim = HandSimulator(self.hand, self.config)
 
     def run(self, spec: TrialSpec) -> TrialResult:
         """Run and judge one trial."""
         started = time.monotonic()
         seed = self.config.seed if spec.seed is None else spec.seed
-        self.sim.config = replace(self.config, seed=seed)
-        client = SimClient(self.hand, self.sim, self.parameters, self.plans, spec.open_posture)
+        # A simulator of its own, from sim time 0: the cores' arithmetic on times (a
+        # trajectory's tau = t - start, say) rounds alike wherever and after whatever
+        # the trial runs, so a trial's result is a function of its spec.
+        sim = HandSimulator(self.hand, replace(self.config, seed=seed))
+        client = SimClient(self.hand, sim, self.parameters, self.plans, spec.open_posture)
         begin = client.now()
         grasper = Grasper(client, GraspSettings(hold_time=spec.hold, hardness=spec.hardness))
         preset = object_preset(spec.object)
