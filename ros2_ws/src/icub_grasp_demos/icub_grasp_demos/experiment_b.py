@@ -27,8 +27,8 @@ from icub_grasp_demos.grasping import estimate_for_offset, Grasper, GraspSetting
 from icub_grasp_demos.node_client import NodeClient, run
 from icub_grasp_demos.poses import yaw_pose
 from icub_grasp_demos.experiment_a import add_engine_options
-from icub_grasp_demos.protocol import grasp_region, grasp_region_waves, grasped_at_edge, \
-    grid_cell, region_area
+from icub_grasp_demos.protocol import border_region, grasp_region, grasp_region_waves, \
+    grasped_at_edge, grid_cell, region_area
 from icub_grasp_demos.report import CsvLog, plot_piope, write_json
 
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
@@ -52,6 +52,10 @@ def parse_args(argv):
                         "octagon's 4 times); a region that reaches the edge is reported")
     parser.add_argument('--full-grid', action='store_true',
                         help='test every grid point, not only the connected region')
+    parser.add_argument('--search', choices=('flood', 'border'), default='flood',
+                        help='flood: the flood fill (the exact reference); border: a ray '
+                        "bisected to the region's border, then the border traced (fewer "
+                        'grasps; the same area for a region without holes)')
     parser.add_argument('--hold', type=float, default=2.0, help='hold time, s of sim time')
     parser.add_argument('--hardness', type=float, default=0.0,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
@@ -100,6 +104,9 @@ def map_region(grasper: Grasper, preset, true_pose, plan, strategy: str, args, e
               f'({time.monotonic() - start:.0f} s)', flush=True)
         return outcome.judgement.success
 
+    if args.search == 'border' and not args.full_grid:
+        return border_region(lambda offsets: [is_grasped(o) for o in offsets], args.step,
+                             extent).region
     return grasp_region(is_grasped, args.step, extent, args.full_grid)
 
 
@@ -152,6 +159,8 @@ class BatchMapper:
             return [answers[grid_cell(o[0], o[1], args.step)] for o in offsets]
 
         try:
+            if args.search == 'border' and not args.full_grid:
+                return border_region(are_grasped, args.step, extent).region
             return grasp_region_waves(are_grasped, args.step, extent, args.full_grid)
         finally:
             bar.close()

@@ -6,6 +6,7 @@ from the object's estimated position (paper sec. VI, Table II and Fig. 9).
 
 from collections import deque
 from dataclasses import dataclass
+import math
 from typing import Callable
 
 import numpy as np
@@ -210,6 +211,107 @@ def grasp_region_waves(are_grasped: Callable[[list], list], step: float, extent,
                 successors.extend([(i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)])
         wave = successors
     return results
+
+
+@dataclass(frozen=True)
+class BorderRegion:
+    """An actual PIOPE found by its border: the cells tested, the region and its area.
+
+    tested: {(i, j): grasped} of every test made; region: every cell within the traced
+    border (the tested ones and those it encloses, marked True); area: m^2.
+    """
+
+    tested: dict
+    region: dict
+    area: float
+
+
+def _contour_area(edges) -> float:
+    """Cells enclosed by a closed contour of unit cell edges ((cell, outward d) pairs)."""
+    total = 0.0
+    for (i, j), (dx, dy) in edges:
+        tx, ty = -dy, dx
+        x0, y0 = i + 0.5 * (dx - tx), j + 0.5 * (dy - ty)
+        x1, y1 = x0 + tx, y0 + ty
+        total += x0 * y1 - x1 * y0
+    return abs(total) / 2.0
+
+
+def _enclosed_cells(edges) -> set:
+    """The cells (i, j) inside a closed contour of cell edges (row by row, even-odd)."""
+    crossings: dict[int, list] = {}
+    for (i, j), (dx, dy) in edges:
+        if dy == 0:                     # a vertical edge at x = i + dx / 2 crosses row j
+            crossings.setdefault(j, []).append(i + 0.5 * dx)
+    cells = set()
+    for j, xs in crossings.items():
+        xs = sorted(xs)
+        for left, right in zip(xs[0::2], xs[1::2]):
+            cells.update((i, j) for i in range(int(math.ceil(left)), int(math.floor(right)) + 1))
+    return cells
+
+
+def border_region(are_grasped: Callable[[list], list], step: float, extent,
+                  max_tests: int = 100000) -> BorderRegion:
+    """The region's area from its border alone: a ray bisected to it, then the border traced.
+
+    are_grasped([(2,) m offsets]) -> [bool], as grasp_region_waves'. Along +x from the
+    zero offset the last grasped cell is bisected (assuming the region is unbroken
+    along that ray), then the region's outer border is followed cell edge by cell edge
+    (4-neighbours, the region on the left), each step testing the cells ahead. The area
+    enclosed equals grasp_region's (the flood fill, the reference) for a region without
+    holes; if the traced border does not enclose the zero offset (the ray crossed a
+    gap), the flood fill's map is returned instead.
+    """
+    limit = _grid_limits(extent, step)
+    tested: dict[tuple[int, int], bool] = {}
+
+    def test(cells) -> None:
+        todo = [c for c in dict.fromkeys(cells) if c not in tested
+                and abs(c[0]) <= limit[0] and abs(c[1]) <= limit[1]]
+        if len(tested) + len(todo) > max_tests:
+            raise RuntimeError(f'border search over {max_tests} tests')
+        if todo:
+            answers = are_grasped([np.array(c, dtype=float) * step for c in todo])
+            tested.update((c, bool(a)) for c, a in zip(todo, answers))
+
+    def inside(cell) -> bool:
+        test([cell])
+        return tested.get(cell, False)      # beyond the grid: not grasped, as the flood's
+
+    if not inside((0, 0)):
+        return BorderRegion(tested, {(0, 0): False}, 0.0)
+    low, high = 0, int(limit[0]) + 1        # low grasped, high not (or beyond the grid)
+    while high - low > 1:
+        middle = (low + high) // 2
+        if inside((middle, 0)):
+            low = middle
+        else:
+            high = middle
+    start = ((low, 0), (1, 0))
+    edges = []
+    cell, (dx, dy) = start
+    while True:
+        edges.append((cell, (dx, dy)))
+        tx, ty = -dy, dx                    # along the border, the region on the left
+        ahead = (cell[0] + tx, cell[1] + ty)
+        diagonal = (ahead[0] + dx, ahead[1] + dy)
+        test([ahead, diagonal])
+        if not inside(ahead):
+            dx, dy = tx, ty                 # turn around this cell
+        elif inside(diagonal):
+            cell, (dx, dy) = diagonal, (-tx, -ty)   # turn around the outside cell
+        else:
+            cell = ahead
+        if (cell, (dx, dy)) == start:
+            break
+    enclosed = _enclosed_cells(edges)
+    if (0, 0) not in enclosed:
+        region = grasp_region_waves(are_grasped, step, extent)
+        tested.update(region)
+        return BorderRegion(tested, region, region_area(region, step))
+    region = {**dict.fromkeys(enclosed, True), **{c: g for c, g in tested.items() if not g}}
+    return BorderRegion(tested, region, _contour_area(edges) * step * step)
 
 
 def grasped_at_edge(results: dict[tuple[int, int], bool], step: float, extent) -> bool:

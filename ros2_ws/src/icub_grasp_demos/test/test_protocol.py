@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from icub_grasp_demos.poses import object_in_palm, Pose, PALM_DOWN
-from icub_grasp_demos.protocol import (experiment_a_trials, grasp_region, grasp_region_waves,
-                                       grasped_at_edge, grid_offsets,
+from icub_grasp_demos.protocol import (border_region, experiment_a_trials, grasp_region,
+                                       grasp_region_waves, grasped_at_edge, grid_offsets,
                                        HoldRecord, judge_grasp, max_relative_displacement,
                                        mean_point_distance, OFFSET_LEVELS, region_area)
 
@@ -154,3 +154,44 @@ def test_flood_fill_in_waves_tests_the_same_cells_as_the_reference(shape, full_g
     region = grasp_region_waves(in_waves, 0.001, (0.008, 0.006), full_grid)
     assert region == reference and sum(waves) == len(reference)
     assert len(waves) == 1 if full_grid or shape == 'none' else len(waves) > 3
+
+
+_SHAPES = {
+    'ellipse': lambda x, y: (x / 9.5) ** 2 + (y / 6.5) ** 2 <= 1.0,
+    'notched': lambda x, y: abs(x) <= 10 and abs(y) <= 7 and not (x > 2 and abs(y) < 2),
+    'l_shape': lambda x, y: (-3 <= x <= 12 and -3 <= y <= 1) or (-3 <= x <= 0 and y <= 9),
+    'strip': lambda x, y: abs(y) <= 1,                          # runs off the grid along x
+    'wavy': lambda x, y: abs(y) <= 4 + 3 * np.sin(x / 2.0) and abs(x) <= 11,
+}
+
+
+@pytest.mark.parametrize('shape', sorted(_SHAPES))
+def test_the_border_search_gives_the_flood_fills_area_with_fewer_tests(shape):
+    def grasped(offset):
+        x, y = np.round(np.asarray(offset) / 0.001)
+        return bool(_SHAPES[shape](x, y))
+
+    tests = []
+
+    def batch(offsets):
+        tests.extend(offsets)
+        return [grasped(offset) for offset in offsets]
+
+    extent = (0.015, 0.012)
+    reference = grasp_region(grasped, 0.001, extent)
+    found = border_region(batch, 0.001, extent)
+    assert found.area == pytest.approx(region_area(reference, 0.001))
+    assert {c for c, ok in found.region.items() if ok} == {c for c, ok in reference.items() if ok}
+    assert len(tests) == len(found.tested) < len(reference)
+
+
+def test_the_border_search_falls_back_to_the_flood_fill_when_its_ray_crosses_a_gap():
+    def grasped(offset):
+        x, y = np.round(np.asarray(offset) / 0.001)
+        return bool(np.hypot(x, y) <= 2 or (6 <= x <= 12 and abs(y) <= 3))
+
+    reference = grasp_region(grasped, 0.001, (0.015, 0.012))
+    found = border_region(lambda offsets: [grasped(o) for o in offsets], 0.001, (0.015, 0.012))
+    assert found.region == reference
+    assert found.area == pytest.approx(13e-6)
+    assert border_region(lambda offsets: [False] * len(offsets), 0.001, (0.01, 0.01)).area == 0
