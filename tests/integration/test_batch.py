@@ -18,6 +18,7 @@ import subprocess
 
 from icub_grasp_demos import batch
 from icub_grasp_demos.sweep import Runner
+import numpy as np
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -95,3 +96,31 @@ def test_a_trial_gives_one_result_in_process_on_a_pool_and_on_dask(cube_plan):
     assert alone[0][0], alone[0]
     assert outcomes(workers=2) == alone
     assert outcomes(cluster='local:2') == alone
+
+
+def test_a_batch_run_resumes_without_redoing_judged_trials(tmp_path):
+    executable = ROOT / 'ros2_ws' / 'install' / 'icub_grasp_demos' / 'lib' / \
+        'icub_grasp_demos' / 'experiment_a'
+    common = ('--engine', 'batch', '--workers', '1', '--objects', 'cube', '--trials', '1',
+              '--hold', '0.5')
+    first = subprocess.run([str(executable), '--results', str(tmp_path / 'first'), *common,
+                            '--levels', '0XY', '50X'],
+                           capture_output=True, text=True, timeout=JOB_TIMEOUT_S)
+    assert first.returncode == 0, first.stderr[-3000:]
+    second = subprocess.run([str(executable), '--results', str(tmp_path / 'second'), *common,
+                             '--levels', '0XY', '50X', '100X', '--resume',
+                             str(tmp_path / 'first')],
+                            capture_output=True, text=True, timeout=JOB_TIMEOUT_S)
+    assert second.returncode == 0, second.stderr[-3000:]
+    assert '2 trials reused' in second.stdout
+    assert 'batch engine: 1 trials on 1 local worker' in second.stdout
+    before, after = _rows(tmp_path / 'first'), _rows(tmp_path / 'second')
+    assert len(after) == 3
+    for key, row in before.items():
+        assert after[key]['success'] == row['success']
+        np.testing.assert_allclose(after[key]['measured_contacts_mm'],
+                                   row['measured_contacts_mm'], atol=1e-3)
+    refused = subprocess.run([str(executable), '--results', str(tmp_path / 'third'), *common,
+                              '--hold', '1.0', '--resume', str(tmp_path / 'first')],
+                             capture_output=True, text=True, timeout=JOB_TIMEOUT_S)
+    assert refused.returncode == 2 and 'cannot resume' in refused.stderr

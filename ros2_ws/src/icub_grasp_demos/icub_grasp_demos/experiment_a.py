@@ -9,6 +9,8 @@ trial ends, so an interrupted run keeps the trials it finished.
 """
 
 import argparse
+import csv
+import json
 import pathlib
 import sys
 import time
@@ -25,6 +27,7 @@ from icub_grasp_demos.protocol import experiment_a_trials, hold_fields, mean_poi
     OFFSET_LEVELS
 from icub_grasp_demos.report import CsvLog, summarise_trials, table_ii_markdown, write_json
 
+RUN_FILE = 'experiment_a_run.json'    # the settings that a resumed run must share
 TABLE_POINT = (0.0, 0.0)      # m, world (x, y) of the objects' estimated position
 STRATEGIES = {'planned': ExecuteGrasp.Goal.PLANNED, 'baseline': ExecuteGrasp.Goal.BASELINE}
 
@@ -44,6 +47,9 @@ def parse_args(argv):
     parser.add_argument('--hardness', type=float, default=0.0,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
     parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
+    parser.add_argument('--resume', type=pathlib.Path, metavar='FOLDER',
+                        help='reuse the trials an earlier, interrupted run judged (its '
+                        f'trials.csv and {RUN_FILE}); it must have the same hold and hardness')
     add_engine_options(parser)
     return parser.parse_args(argv)
 
@@ -64,9 +70,69 @@ def _mm(points) -> list:
     return (np.asarray(points, dtype=float) * 1e3).round(3).tolist()
 
 
+def _key(row: dict) -> tuple:
+    return (row['object'], row['strategy'], row['level'], int(row['trial']))
+
+
+def _floats(text: str, shape) -> list:
+    return np.array([float(v) for v in text.split(';')]).reshape(shape).tolist()
+
+
+def earlier_trials(args) -> dict:
+    """{(object, strategy, level, trial): row} judged by the run in args.resume; ValueError."""
+    if args.resume is None:
+        return {}
+    folder = args.resume
+    if folder.resolve() == args.results.resolve():
+        raise ValueError('it is the results folder of this run; give a new one')
+    try:
+        settings = json.loads((folder / RUN_FILE).read_text())
+        with open(folder / 'trials.csv', newline='') as stream:
+            rows = list(csv.DictReader(stream))
+    except (OSError, ValueError) as error:
+        raise ValueError(error) from None
+    if settings != _run_settings(args):
+        raise ValueError(f"its settings {settings} differ from this run's {_run_settings(args)}")
+    known = {}
+    for row in rows:
+        if row.get('success') not in ('True', 'False') or not row.get('execute_wall_s'):
+            continue                    # the row an interruption cut short
+        row = dict(row, trial=int(row['trial']), success=row['success'] == 'True',
+                   offset_mm=_floats(row['offset_mm'], (3,)),
+                   measured_contacts_mm=_floats(row['measured_contacts_mm'], (-1, 3)),
+                   predicted_contacts_mm=_floats(row['predicted_contacts_mm'], (-1, 3)),
+                   **{k: float(row[k]) for k in (
+                       'contact_distance_mm', 'predicted_to_measured_mm',
+                       'max_displacement_mm', 'min_rise_mm', 'hold_s', 'execute_wall_s')})
+        known[_key(row)] = row
+    return known
+
+
+def _run_settings(args) -> dict:
+    return {'hold_s': args.hold, 'hardness': args.hardness}
+
+
+def _begin(args) -> dict | None:
+    """The known trials of --resume, the results folder and its RUN_FILE; None: refused."""
+    try:
+        known = earlier_trials(args)
+    except ValueError as error:
+        print(f'[experiment_a] cannot resume {args.resume}: {error}', file=sys.stderr)
+        return None
+    args.results.mkdir(parents=True, exist_ok=True)
+    write_json(args.results / RUN_FILE, _run_settings(args))
+    return known
+
+
 def run_trials(client: NodeClient, args) -> int:
-    """Run every trial; 0 when all ran (whatever their outcome), 1 on a node failure."""
+    """Run every trial; 0 when all ran (whatever their outcome), 1 on a node failure.
+
+    2 when the run to resume does not fit this one.
+    """
     start = time.monotonic()
+    known = _begin(args)
+    if known is None:
+        return 2
     client.wait_ready(args.ready_timeout)
     client.wait_for_subscribers()
     grasper = Grasper(client, GraspSettings(hold_time=args.hold, hardness=args.hardness))
@@ -79,6 +145,11 @@ def run_trials(client: NodeClient, args) -> int:
         plan = grasper.plan(preset)
         plans[name] = plan_fields(preset, plan.result, plan.wall_time)
         for strategy, trial in _trials(preset, args):
+            if (name, strategy, trial.level, trial.index) in known:
+                row = known[(name, strategy, trial.level, trial.index)]
+                rows.append(row)
+                trial_log.append(row)
+                continue
             estimated = estimate_for_offset(preset, true_pose, trial.offset)
             grasper.new_scene([scene_object(name, preset, true_pose)])
             outcome = grasper.grasp(preset, name, estimated, plan, STRATEGIES[strategy])
@@ -143,7 +214,9 @@ def run_batch(args) -> int:
     from icub_grasp_demos.sweep import progress, Runner
 
     start = time.monotonic()
-    args.results.mkdir(parents=True, exist_ok=True)
+    known = _begin(args)
+    if known is None:
+        return 2
     parameters = batch.node_parameters()
     hand = batch.load_hand()
     planned = time.monotonic()
@@ -163,13 +236,18 @@ def run_batch(args) -> int:
                 hold=args.hold, hardness=args.hardness, open_posture=previous, key=key))
             previous = batch.open_posture_after(hand, results[name], STRATEGIES[strategy],
                                                 waypoints)
-    rows = {}
+    rows = {key: row for key, row in known.items() if key in trials}
     trial_log = CsvLog(args.results / 'trials.csv')      # a row as each trial ends
+    for row in rows.values():
+        trial_log.append(row)
+    specs_to_run = [spec for spec in specs if spec.key not in rows]
+    if args.resume is not None:
+        print(f'[experiment_a] {len(rows)} trials reused from {args.resume}', flush=True)
     with Runner(parameters, results, args.workers, args.cluster) as runner, \
-            progress(len(specs), 'experiment_a') as bar:
-        print(f'[experiment_a] batch engine: {len(specs)} trials on {runner.description}',
-              flush=True)
-        for result in runner.run(specs):
+            progress(len(specs_to_run), 'experiment_a') as bar:
+        print(f'[experiment_a] batch engine: {len(specs_to_run)} trials on '
+              f'{runner.description}', flush=True)
+        for result in runner.run(specs_to_run):
             key = result.spec.key
             name = key[0]
             row = trial_row(name, object_preset(name), batch.as_plan(name, results[name]),
