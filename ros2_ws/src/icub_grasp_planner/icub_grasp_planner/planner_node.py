@@ -28,12 +28,10 @@ from rclpy.time import Time
 from visualization_msgs.msg import MarkerArray
 
 from icub_grasp_planner import conversions
-from icub_grasp_planner.optimiser import plan, PlannerConfig, PlanStatus
+from icub_grasp_planner.goal_planning import plan_goal
+from icub_grasp_planner.optimiser import PlannerConfig, PlanStatus
 from icub_grasp_planner.parameters import PlannerParameters
-from icub_grasp_planner.piope import sample_offsets
-from icub_grasp_planner.reach import reach_shortfall
 from icub_grasp_planner.template import template_points
-from icub_grasp_planner.touch_sim import quaternion_matrix, TouchSimulator
 
 CACHE_SIZE = 64       # successful plans kept for identical goals
 
@@ -134,31 +132,21 @@ class PlannerNode(Node):
             self._cache.move_to_end(key)
             goal_handle.succeed()
             return conversions.result_message(self._cache[key], e_r, from_cache=True)
-        model = conversions.object_model(goal)
-        position, quaternion = conversions.pose_of(goal)
-        rotation = quaternion_matrix(quaternion)
-        simulator = TouchSimulator(self.hand, model, position, rotation, config.touch)
-        shortfall = reach_shortfall(simulator.chains, model, position, rotation, e_r)
-        if shortfall is not None:
-            return self._refuse(goal_handle, PlanGrasp.Result.INFEASIBLE, str(shortfall))
-        grasp_points = conversions.grasp_points_in_order(goal, self.hand.finger_names)
-        offsets = sample_offsets(e_r, resolution)
-        # The budget counts from the goal's start, validation and set-up included.
-        config = dataclasses.replace(config, time_budget=max(
-            0.0, config.time_budget - (time.monotonic() - started)))
 
         def on_progress(progress):
             goal_handle.publish_feedback(PlanGrasp.Feedback(
                 generation=progress.generation, evaluations=progress.evaluations,
                 best_cost=progress.best_cost, best_coverage=progress.best_coverage))
 
-        result = plan(self.hand, simulator, grasp_points, offsets, config,
-                      should_stop=lambda: (goal_handle.is_cancel_requested
-                                           or self._stopping.is_set()),
-                      on_progress=on_progress)
+        planned = plan_goal(self.hand, goal, config, resolution, started,
+                            should_stop=lambda: (goal_handle.is_cancel_requested
+                                                 or self._stopping.is_set()),
+                            on_progress=on_progress)
+        if planned.result is None:
+            return self._refuse(goal_handle, PlanGrasp.Result.INFEASIBLE, planned.refusal)
+        result = planned.result
         if result.trajectory is not None:
-            self._publish_markers(model, position, rotation, e_r, grasp_points, result,
-                                  simulator, config)
+            self._publish_markers(planned)
         message = conversions.result_message(result, e_r)
         self.get_logger().info(
             f'plan {goal.object_id or "object"}: {result.status.value}, coverage '
@@ -180,15 +168,15 @@ class PlannerNode(Node):
         self._stopping.set()
         super().destroy_node()
 
-    def _publish_markers(self, model, position, rotation, e_r, grasp_points, result, simulator,
-                         config):
-        phi = config.touch.phi
+    def _publish_markers(self, planned) -> None:
+        phi = planned.config.touch.phi
+        result = planned.result
         paths = [template_points(chain, result.theta0[f], result.alpha[f], result.beta[f], phi)
-                 for f, chain in enumerate(simulator.chains)]
+                 for f, chain in enumerate(planned.simulator.chains)]
         # Stamped 0: RViz draws them with the latest transform, on sim time or not.
         self._markers.publish(conversions.markers(
-            Time().to_msg(), model, position, rotation, e_r,
-            grasp_points, result, paths))
+            Time().to_msg(), planned.model, planned.position, planned.rotation,
+            planned.required_piope, planned.grasp_points, result, paths))
 
 
 def main(args=None):
