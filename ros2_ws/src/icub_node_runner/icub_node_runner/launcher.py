@@ -21,6 +21,7 @@ No rclpy here: readiness is the caller's to define (a log line, a command, a cal
 """
 
 import argparse
+import ctypes
 import os
 import pathlib
 import shlex
@@ -98,6 +99,17 @@ def stop_process(process: subprocess.Popen) -> int:
     return process.wait()
 
 
+_PR_SET_PDEATHSIG = 1      # prctl(2)
+
+
+def _terminate_with_parent() -> None:
+    """In a new child: SIGTERM it when the process that started it dies (Linux)."""
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:             # not Linux: the launcher's own stop is all there is
+        pass
+
+
 class NodeProcess:
     """One executable running as a process of its own session, its output in a log file."""
 
@@ -109,10 +121,11 @@ class NodeProcess:
         self._log = open(log_path, 'wb')
         env = dict(os.environ, PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
         # A session of its own: a Ctrl-C in the terminal reaches the launcher alone, which
-        # then stops the processes in order.
+        # then stops the processes in order. Should the launcher itself be killed
+        # (SIGKILL, a time-out), the kernel sends the process SIGTERM: nothing is orphaned.
         self._process = subprocess.Popen(
             command, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            env=env, cwd=cwd, start_new_session=True)
+            env=env, cwd=cwd, start_new_session=True, preexec_fn=_terminate_with_parent)
         self.returncode: int | None = None
 
     @property

@@ -148,3 +148,27 @@ def test_a_signal_to_the_job_stops_its_client(tmp_path, signum):
     assert process.returncode == 130, stderr
     assert f'[probe] {signal.Signals(signum).name}: stopping the client' in stderr
     assert marker.read_text() == 'stopped'
+
+
+def test_a_killed_launcher_leaves_no_process_behind(tmp_path):
+    parent = subprocess.Popen(python(
+        'import sys, time; from icub_node_runner.launcher import Launcher; '
+        f'child = Launcher({str(tmp_path)!r}).start([sys.executable, "-c", '
+        '"import time; time.sleep(60)"], "probe"); '
+        'print(child.pid, flush=True); time.sleep(60)'), stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    os.kill(parent.pid, signal.SIGKILL)        # no chance to stop anything itself
+    parent.wait(timeout=10)
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and _alive(child):
+        time.sleep(0.05)
+    assert not _alive(child), 'the node outlived its launcher'
+
+
+def _alive(pid: int) -> bool:
+    """True while process pid runs (a zombie, awaiting its reaper, counts as ended)."""
+    try:
+        with open(f'/proc/{pid}/stat') as stat:
+            return stat.read().rsplit(')', 1)[-1].split()[0] != 'Z'
+    except OSError:
+        return False
