@@ -39,6 +39,8 @@ def parse_args(argv):
     parser.add_argument('--hold', type=float, default=10.0, help='hold time, s of sim time')
     parser.add_argument('--hardness', type=float, default=0.0,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
+    parser.add_argument('--seed', type=int, default=1,
+                        help="the first trial's noise seed; trial n has seed + n")
     parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
     return parser.parse_args(argv)
 
@@ -70,12 +72,20 @@ def run_trials(client: NodeClient, args) -> int:
         desired = np.asarray(preset.grasp_points)
         for trial in experiment_a_trials(preset.required_piope, args.levels, args.trials):
             estimated = estimate_for_offset(preset, true_pose, trial.offset)
-            grasper.new_scene([scene_object(name, preset, true_pose)])
+            # Its own noise for every trial: a repeat of an offset is not a copy of it.
+            seed = args.seed + len(rows)
+            grasper.new_scene([scene_object(name, preset, true_pose)], seed)
             outcome = grasper.grasp(preset, name, estimated, plan)
             measured = np.array([outcome.contacts.get(f, np.full(3, np.nan))
                                  for f in preset.finger_names])
             predicted = plan.sample_contacts(trial.offset)
             distance = mean_point_distance(desired, measured) if outcome.contacts else np.nan
+            # The paper's Table II: from the desired points on the object where it was
+            # estimated to be, so the offset is part of the distance.
+            in_estimate = measured + true_pose.rotation.apply(
+                true_pose.position - estimated.position, inverse=True)
+            paper_distance = (mean_point_distance(desired, in_estimate) if outcome.contacts
+                              else np.nan)
             model_error = (mean_point_distance(predicted, measured)
                            if outcome.contacts and predicted.shape == measured.shape else np.nan)
             row = {
@@ -83,7 +93,9 @@ def run_trials(client: NodeClient, args) -> int:
                 'trial': trial.index, 'offset_mm': _mm(trial.offset),
                 'success': outcome.judgement.success, 'failed': outcome.failed_text,
                 'controller_message': outcome.message,
+                'seed': seed,
                 'contact_distance_mm': distance * 1e3,
+                'paper_distance_mm': paper_distance * 1e3,
                 'predicted_to_measured_mm': model_error * 1e3,
                 'measured_contacts_mm': _mm(measured), 'predicted_contacts_mm': _mm(predicted),
                 **hold_fields(outcome.record),
@@ -106,7 +118,8 @@ def run_trials(client: NodeClient, args) -> int:
     table = table_ii_markdown(summary)
     (args.results / 'table_ii.md').write_text(
         f'# Experiment A (paper Table II): success, mean desired-to-actual contact '
-        f'distance (mm)\n\n{table}\nWall time {wall:.0f} s; hold {args.hold:g} s of sim '
+        "distance (mm), in the paper's metric (desired points on the estimated object) "
+        f'and in the true object frame\n\n{table}\nWall time {wall:.0f} s; hold {args.hold:g} s of sim '
         'time.\n')
     successes = sum(r['success'] for r in rows)
     print(table)

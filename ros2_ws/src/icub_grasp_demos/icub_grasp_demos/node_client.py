@@ -407,10 +407,13 @@ class NodeClient:
         return self._answer(self._request(client, request, wall_timeout, name), wall_timeout,
                             name)
 
-    def set_scene(self, objects, wall_timeout: float = 30.0) -> None:
-        """Replace the scene's objects (SceneObject messages); the hand restarts open."""
-        self._call(self._set_scene, SetScene.Request(objects=list(objects)), wall_timeout,
-                   '/sim/set_scene')
+    def set_scene(self, objects, seed: int = 0, wall_timeout: float = 30.0) -> None:
+        """Replace the scene's objects (SceneObject messages); the hand restarts open.
+
+        seed: of the scene's noise; 0 = the simulator's own.
+        """
+        self._call(self._set_scene, SetScene.Request(objects=list(objects), seed=seed),
+                   wall_timeout, '/sim/set_scene')
         self.palm_command = None
         # Messages from before the change may still be on their way, stamped later than
         # this client's clock: once the clock has passed the change, every message

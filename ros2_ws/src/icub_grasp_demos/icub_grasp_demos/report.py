@@ -86,22 +86,44 @@ class CsvLog:
         self.close()
 
 
+# Table II's two distances: summary key <- trial row key (mm, successes only). The
+# paper's is from the desired points on the estimated object (the offset included);
+# the true-frame one from those on the object where it really stands.
+_DISTANCES = {'mean_paper_distance_mm': 'paper_distance_mm',
+              'mean_distance_mm': 'contact_distance_mm'}
+
+
+def _finite(value) -> bool:
+    return value is not None and math.isfinite(value)
+
+
+def read_trials(path: pathlib.Path) -> list[dict]:
+    """The rows of a trials.csv that CsvLog wrote: success as bool, distances as float."""
+    with open(path, newline='') as stream:
+        rows = list(csv.DictReader(stream))
+    for row in rows:
+        row['success'] = row['success'] == 'True'
+        for field in _DISTANCES.values():
+            row[field] = float(row[field]) if row.get(field) else float('nan')
+    return rows
+
+
 def summarise_trials(rows: list[dict]) -> dict[str, dict[str, dict]]:
-    """Per object and offset level: trials, successes, mean contact distance mm of successes."""
+    """Per object and offset level: trials, successes, both mean distances mm of successes."""
     summary: dict[str, dict[str, dict]] = {}
     for row in rows:
         cell = summary.setdefault(row['object'], {}).setdefault(
-            row['level'], {'trials': 0, 'successes': 0, 'distances_mm': []})
+            row['level'], {'trials': 0, 'successes': 0, 'rows': []})
         cell['trials'] += 1
         if row['success']:
             cell['successes'] += 1
-            if row['contact_distance_mm'] is not None and math.isfinite(
-                    row['contact_distance_mm']):
-                cell['distances_mm'].append(row['contact_distance_mm'])
+            cell['rows'].append(row)
     for cells in summary.values():
         for cell in cells.values():
-            distances = cell.pop('distances_mm')
-            cell['mean_distance_mm'] = float(np.mean(distances)) if distances else None
+            successes = cell.pop('rows')
+            for key, field in _DISTANCES.items():
+                values = [r[field] for r in successes if _finite(r.get(field))]
+                cell[key] = float(np.mean(values)) if values else None
     return summary
 
 
@@ -111,18 +133,24 @@ def _cell_text(successes, trials, distance_mm) -> str:
 
 
 def table_ii_markdown(summary: dict[str, dict[str, dict]]) -> str:
-    """Table II (success, mean distance mm) of this run beside the paper's numbers."""
+    """Table II (success, mean distance mm) of this run beside the paper's numbers.
+
+    Per object: ours in the paper's metric (to the desired points on the estimated
+    object), ours in the true object frame, and the paper's.
+    """
     objects = list(summary)
-    header = '| offset | ' + ' | '.join(f'{o} (ours) | {o} (paper)' for o in objects) + ' |'
-    lines = [header, '|---|' + '---|---|' * len(objects)]
+    header = '| offset | ' + ' | '.join(
+        f"{o}: ours, paper's metric | {o}: ours, true frame | {o}: paper" for o in objects) + ' |'
+    lines = [header, '|---|' + '---|---|---|' * len(objects)]
     for level, (label, _, _) in OFFSET_LEVELS.items():
         if not any(level in summary[o] for o in objects):
             continue
         cells = []
         for obj in objects:
             ours = summary[obj].get(level)
-            cells.append(_cell_text(ours['successes'], ours['trials'], ours['mean_distance_mm'])
-                         if ours else '-')
+            for key in _DISTANCES:
+                cells.append(_cell_text(ours['successes'], ours['trials'], ours[key])
+                             if ours else '-')
             paper = PAPER_TABLE_II.get(level, {}).get(obj)
             cells.append(_cell_text(paper[0], PAPER_TRIALS, paper[1]) if paper else '-')
         lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')

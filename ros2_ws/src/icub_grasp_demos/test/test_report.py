@@ -9,7 +9,7 @@ from icub_grasp_demos.report import (CsvLog, hanoi_markdown, plot_piope, summari
 
 def _row(obj, level, success, distance):
     return {'object': obj, 'level': level, 'success': success, 'contact_distance_mm': distance,
-            'offset_mm': np.array([1.0, 2.0, 0.0])}
+            'paper_distance_mm': distance + 3.0, 'offset_mm': np.array([1.0, 2.0, 0.0])}
 
 
 ROWS = [_row('cube', '0XY', True, 1.0), _row('cube', '0XY', True, 2.0),
@@ -19,13 +19,16 @@ ROWS = [_row('cube', '0XY', True, 1.0), _row('cube', '0XY', True, 2.0),
 
 def test_summary_and_table_ii():
     summary = summarise_trials(ROWS)
-    assert summary['cube']['0XY'] == {'trials': 2, 'successes': 2, 'mean_distance_mm': 1.5}
+    assert summary['cube']['0XY'] == {'trials': 2, 'successes': 2, 'mean_distance_mm': 1.5,
+                                      'mean_paper_distance_mm': 4.5}
     assert summary['octagon']['110Y']['mean_distance_mm'] is None
     table = table_ii_markdown(summary).splitlines()
-    assert table[0] == ('| offset | cube (ours) | cube (paper) | octagon (ours) | '
-                        'octagon (paper) |')
-    assert table[2] == '| 0 % XY | 2/2, 1.5 | 4/4, 0.8 | - | 4/4, 0.9 |'
-    assert table[3] == '| 110 % Y | 0/2, N/A | 4/4, 8.1 | 0/1, N/A | 0/4, N/A |'
+    assert table[0] == ("| offset | cube: ours, paper's metric | cube: ours, true frame | "
+                        "cube: paper | octagon: ours, paper's metric | octagon: ours, true "
+                        'frame | octagon: paper |')
+    assert table[2] == '| 0 % XY | 2/2, 4.5 | 2/2, 1.5 | 4/4, 0.8 | - | - | 4/4, 0.9 |'
+    assert table[3] == ('| 110 % Y | 0/2, N/A | 0/2, N/A | 4/4, 8.1 | 0/1, N/A | 0/1, N/A | '
+                        '0/4, N/A |')
 
 
 def _read_csv(path):

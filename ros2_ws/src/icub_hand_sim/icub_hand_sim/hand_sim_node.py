@@ -264,7 +264,7 @@ class HandSimNode(Node):
         try:
             objects = [scene_object_from_msg(obj) for obj in request.objects]
             with self._lock:
-                self.sim.set_objects(objects)
+                self.sim.set_objects(objects, request.seed)
                 self._close_viewer()
         except Exception as error:  # a bad object may fail anywhere in MuJoCo's compiler
             response.success, response.message = False, str(error) or repr(error)
@@ -272,7 +272,7 @@ class HandSimNode(Node):
             return response
         response.success = True
         response.message = f'scene with {len(objects)} objects: ' + ', '.join(
-            obj.id for obj in objects)
+            obj.id for obj in objects) + f', noise seed {request.seed or self.sim.config.seed}'
         self.get_logger().info(response.message)
         return response
 

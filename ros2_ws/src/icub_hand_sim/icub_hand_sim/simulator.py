@@ -151,13 +151,14 @@ class HandSimulator:
 
     # Scene -----------------------------------------------------------------------------
 
-    def _load(self, objects: tuple[SceneObjectSpec, ...]) -> None:
+    def _load(self, objects: tuple[SceneObjectSpec, ...], seed: int = 0) -> None:
         model = compile_scene(self.hand, objects, self.config.model,
                               self.config.initial_base_position,
                               self.config.initial_base_quat_xyzw)
         self.model = model
         self.data = mujoco.MjData(model)
         self._objects = objects
+        self._seed = seed or self.config.seed
         self._joint_qpos = np.array([model.joint(n).qposadr[0] for n in self.hand.joint_names])
         self._joint_dof = np.array([model.joint(n).dofadr[0] for n in self.hand.joint_names])
         self._object_bodies = np.array([model.body(o.id).id for o in objects], dtype=int)
@@ -166,12 +167,13 @@ class HandSimulator:
         self._steps_per_period = int(round(self.config.control_period / model.opt.timestep))
         self.reset()
 
-    def set_objects(self, objects) -> None:
+    def set_objects(self, objects, seed: int = 0) -> None:
         """Replace every object (SceneObjectSpec); the hand returns to its initial posture.
 
+        seed: of the new scene's noise (0 = config.seed); reset() starts it again.
         ValueError (the old scene stays) if an object is invalid or the mesh unreadable.
         """
-        self._load(tuple(objects))
+        self._load(tuple(objects), seed)
 
     @property
     def objects(self) -> tuple[SceneObjectSpec, ...]:
@@ -184,7 +186,7 @@ class HandSimulator:
         self.data.time = self._steps * self.model.opt.timestep
         self.data.qpos[self._joint_qpos] = self.hand.free_motion_joints(
             self.initial_motor_positions)
-        self.rng = np.random.default_rng(self.config.seed)
+        self.rng = np.random.default_rng(self._seed)
         self.tactile_model = TactileModel(self.config.tactile_full_scale_force,
                                           self.config.tactile_noise_std, self.rng)
         self._setpoints = self.initial_motor_positions.copy()
