@@ -84,11 +84,15 @@ def test_reduced_experiment_a(tmp_path):
         assert len(trial['measured_contacts_mm']) == 3
         assert len(trial['predicted_contacts_mm']) == 3
     assert trials[1]['offset_mm'] == [6.0, 0.0, 0.0]
+    assert [t['seed'] for t in trials] == [1, 2], 'each trial its own noise'
+    # at no offset the estimated object is the true one: both metrics agree
+    assert trials[0]['paper_distance_mm'] == pytest.approx(trials[0]['contact_distance_mm'])
     with open(tmp_path / 'trials.csv') as stream:
         rows = list(csv.DictReader(stream))
     assert [row['label'] for row in rows] == ['0 % XY', '100 % X']
     table = (tmp_path / 'table_ii.md').read_text().splitlines()
-    assert '| offset | cube (ours) | cube (paper) |' in table
+    assert ("| offset | cube: ours, paper's metric | cube: ours, true frame | cube: paper |"
+            in table)
     assert any(line.startswith('| 0 % XY | ') and line.endswith('| 4/4, 0.8 |')
                for line in table)
     failed = [f"{t['label']}: {t['failed']}" for t in trials if not t['success']]

@@ -205,9 +205,12 @@ class SimClient:
         if node_name != 'hand_sim' or unknown:
             raise BatchError(f'the batch engine cannot set {node_name} {sorted(unknown)}')
 
-    def set_scene(self, objects) -> None:
-        """Replace the scene's objects (SceneObject messages); the hand restarts open."""
-        self.sim.set_objects([scene_object_from_msg(obj) for obj in objects])
+    def set_scene(self, objects, seed: int = 0) -> None:
+        """Replace the scene's objects (SceneObject messages); the hand restarts open.
+
+        seed: of the scene's noise; 0 = the simulator's own (the trial's).
+        """
+        self.sim.set_objects([scene_object_from_msg(obj) for obj in objects], seed)
         self.palm_command = None
         self._readings = self.sim.readings()
         self.sleep(SCENE_CHANGE_S)

@@ -44,6 +44,8 @@ def parse_args(argv):
     parser.add_argument('--hold', type=float, default=10.0, help='hold time, s of sim time')
     parser.add_argument('--hardness', type=float, default=0.0,
                         help="object hardness k_h of eq. (22), rad/s; 0 = the controller's")
+    parser.add_argument('--seed', type=int, default=1,
+                        help="the first trial's noise seed; trial n (from 0) has seed + n")
     parser.add_argument('--ready-timeout', type=float, default=60.0, help='wall s')
     parser.add_argument('--resume', type=pathlib.Path, metavar='FOLDER',
                         help='reuse the trials an earlier, interrupted run judged (its '
@@ -95,19 +97,20 @@ def earlier_trials(args) -> dict:
     for row in rows:
         if row.get('success') not in ('True', 'False') or not row.get('execute_wall_s'):
             continue                    # the row an interruption cut short
-        row = dict(row, trial=int(row['trial']), success=row['success'] == 'True',
+        row = dict(row, trial=int(row['trial']), seed=int(row['seed']),
+                   success=row['success'] == 'True',
                    offset_mm=_floats(row['offset_mm'], (3,)),
                    measured_contacts_mm=_floats(row['measured_contacts_mm'], (-1, 3)),
                    predicted_contacts_mm=_floats(row['predicted_contacts_mm'], (-1, 3)),
                    **{k: float(row[k]) for k in (
-                       'contact_distance_mm', 'predicted_to_measured_mm',
+                       'contact_distance_mm', 'paper_distance_mm', 'predicted_to_measured_mm',
                        'max_displacement_mm', 'min_rise_mm', 'hold_s', 'execute_wall_s')})
         known[_key(row)] = row
     return known
 
 
 def _run_settings(args) -> dict:
-    return {'hold_s': args.hold, 'hardness': args.hardness}
+    return {'hold_s': args.hold, 'hardness': args.hardness, 'seed': args.seed}
 
 
 def _begin(args) -> dict | None:
@@ -137,24 +140,25 @@ def run_trials(client: NodeClient, args) -> int:
     rows, plans = [], {}
     args.results.mkdir(parents=True, exist_ok=True)
     trial_log = CsvLog(args.results / 'trials.csv')      # a row as each trial ends
-    trials = {name: _trials(object_preset(name), args) for name in args.objects}
+    trials = _numbered_trials(args)
     bar = JobProgress(sum((name, s, t.level, t.index) not in known
-                          for name, pairs in trials.items() for s, t in pairs), 'experiment_a')
+                          for name, items in trials.items() for s, t, _ in items),
+                      'experiment_a')
     for name in args.objects:
         preset = object_preset(name)
-        true_pose = yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
+        true_pose = _true_pose(preset)
         plan = grasper.plan(preset)
         plans[name] = plan_fields(preset, plan.result, plan.wall_time)
-        for strategy, trial in trials[name]:
+        for strategy, trial, seed in trials[name]:
             if (name, strategy, trial.level, trial.index) in known:
                 row = known[(name, strategy, trial.level, trial.index)]
                 rows.append(row)
                 trial_log.append(row)
                 continue
             estimated = estimate_for_offset(preset, true_pose, trial.offset)
-            grasper.new_scene([scene_object(name, preset, true_pose)])
+            grasper.new_scene([scene_object(name, preset, true_pose)], seed)
             outcome = grasper.grasp(preset, name, estimated, plan, STRATEGIES[strategy])
-            row = trial_row(name, preset, plan, trial, outcome, strategy)
+            row = trial_row(name, preset, plan, trial, outcome, strategy, seed)
             rows.append(row)
             trial_log.append(row)
             bar.line(_row_text(row, start))
@@ -165,27 +169,55 @@ def run_trials(client: NodeClient, args) -> int:
     return write_report(args, rows, plans, start)
 
 
-def _trials(preset, args) -> list:
-    """(strategy, Trial) of one object, strategy after strategy."""
-    return [(strategy, trial) for strategy in args.strategies
-            for trial in experiment_a_trials(preset.required_piope, args.levels, args.trials)]
+def _true_pose(preset):
+    """Where the object stands: on the table point, its frame along the world's."""
+    return yaw_pose([TABLE_POINT[0], TABLE_POINT[1], preset.height / 2.0])
 
 
-def trial_row(name: str, preset, plan, trial, outcome, strategy: str = 'planned') -> dict:
-    """One row of trials.csv: a trial's offset, judgement and contacts (mm)."""
+def _numbered_trials(args) -> dict:
+    """{object: [(strategy, Trial, seed)]}, strategy after strategy, object after object.
+
+    Every trial has its own noise seed, args.seed + its number in the run, so that the
+    repeats of an offset are independent trials and either engine runs the same ones.
+    """
+    numbered, count = {}, 0
+    for name in args.objects:
+        preset = object_preset(name)
+        numbered[name] = []
+        for strategy in args.strategies:
+            for trial in experiment_a_trials(preset.required_piope, args.levels, args.trials):
+                numbered[name].append((strategy, trial, args.seed + count))
+                count += 1
+    return numbered
+
+
+def trial_row(name: str, preset, plan, trial, outcome, strategy: str, seed: int) -> dict:
+    """One row of trials.csv: a trial's offset, judgement and contacts (mm).
+
+    Two distances to the desired grasp points: from the points on the object where it
+    stands (the true frame), and from those on the object where it was estimated to be
+    (the paper's Table II, whose figures therefore hold the offset).
+    """
     desired = np.asarray(preset.grasp_points)
     measured = np.array([outcome.contacts.get(f, np.full(3, np.nan))
                          for f in preset.finger_names])
     predicted = plan.sample_contacts(trial.offset)
-    distance = mean_point_distance(desired, measured) if outcome.contacts else np.nan
+    true_pose = _true_pose(preset)
+    estimated = estimate_for_offset(preset, true_pose, trial.offset)
+    in_estimate = measured + true_pose.rotation.apply(
+        true_pose.position - estimated.position, inverse=True)
+    distance, paper_distance = ((mean_point_distance(desired, measured),
+                                 mean_point_distance(desired, in_estimate))
+                                if outcome.contacts else (np.nan, np.nan))
     model_error = (mean_point_distance(predicted, measured)
                    if outcome.contacts and predicted.shape == measured.shape else np.nan)
     return {
         'object': name, 'strategy': strategy, 'level': trial.level, 'label': trial.label,
-        'trial': trial.index, 'offset_mm': _mm(trial.offset),
+        'trial': trial.index, 'seed': seed, 'offset_mm': _mm(trial.offset),
         'success': outcome.judgement.success, 'failed': outcome.failed_text,
         'controller_message': outcome.message,
         'contact_distance_mm': distance * 1e3,
+        'paper_distance_mm': paper_distance * 1e3,
         'predicted_to_measured_mm': model_error * 1e3,
         'measured_contacts_mm': _mm(measured), 'predicted_contacts_mm': _mm(predicted),
         **hold_fields(outcome.record),
@@ -227,15 +259,16 @@ def run_batch(args) -> int:
     specs, trials, plans = [], {}, {}
     previous = None         # the open posture the node graph's controller would hold
     waypoints = parameters['grasp_controller'].controller_config(hand).baseline.waypoints
-    for name in args.objects:
+    for name, items in _numbered_trials(args).items():
         preset = object_preset(name)
         plans[name] = plan_fields(preset, results[name], plan_wall)
-        for strategy, trial in _trials(preset, args):
+        for strategy, trial, seed in items:
             key = (name, strategy, trial.level, trial.index)
             trials[key] = trial
             specs.append(batch.TrialSpec(
                 object=name, offset=tuple(trial.offset), strategy=STRATEGIES[strategy],
-                hold=args.hold, hardness=args.hardness, open_posture=previous, key=key))
+                seed=seed, hold=args.hold, hardness=args.hardness, open_posture=previous,
+                key=key))
             previous = batch.open_posture_after(hand, results[name], STRATEGIES[strategy],
                                                 waypoints)
     rows = {key: row for key, row in known.items() if key in trials}
@@ -253,7 +286,7 @@ def run_batch(args) -> int:
             key = result.spec.key
             name = key[0]
             row = trial_row(name, object_preset(name), batch.as_plan(name, results[name]),
-                            trials[key], result.outcome, key[1])
+                            trials[key], result.outcome, key[1], result.spec.seed)
             rows[key] = row
             trial_log.append(row)
             bar.line(_row_text(row, start))
@@ -273,8 +306,9 @@ def write_report(args, rows: list, plans: dict, start: float) -> int:
     table = table_ii_markdown(summary)
     (args.results / 'table_ii.md').write_text(
         f'# Experiment A (paper Table II): success, mean desired-to-actual contact '
-        f'distance (mm)\n\n{table}\nWall time {wall:.0f} s; hold {args.hold:g} s of sim '
-        'time.\n')
+        "distance (mm), in the paper's metric (desired points on the estimated object) "
+        f'and in the true object frame\n\n{table}\nWall time {wall:.0f} s; hold '
+        f'{args.hold:g} s of sim time.\n')
     successes = sum(r['success'] for r in rows)
     print(table)
     print(f'[experiment_a] {successes}/{len(rows)} trials succeeded in {wall:.0f} s')
