@@ -39,7 +39,7 @@ from icub_grasp_planner.goal_planning import plan_goal
 from icub_grasp_planner.objects import preset as object_preset
 from icub_grasp_planner.parameters import PlannerParameters
 from icub_hand_description import load_hand
-from icub_hand_description.schema import flatten, from_values
+from icub_hand_description.schema import flatten, from_values, to_values
 from icub_hand_sim.conversions import scene_object_from_msg
 from icub_hand_sim.parameters import HandSimParameters
 from icub_hand_sim.simulator import HandSimulator, set_warning_handler
@@ -196,7 +196,7 @@ class SimClient:
 
     def parameters(self, node_name: str, names) -> dict:
         """The parameter values the nodes would have."""
-        values = self.parameters_of[node_name]
+        values = to_values(self.parameters_of[node_name])
         return {name: values[name] for name in names}
 
     def set_parameters(self, node_name: str, values: dict) -> None:
