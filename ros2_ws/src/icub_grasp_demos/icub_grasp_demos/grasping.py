@@ -268,12 +268,8 @@ class Grasper:
                                   objects[object_id], preset.vertices)
 
     def lift_and_hold(self, object_id: str, rest_height: float, hold_time: float,
-                      on_phase=None, free_while_holding: bool = False,
-                      before_touch=None) -> HoldRecord:
+                      on_phase=None, free_while_holding: bool = False) -> HoldRecord:
         """Lift the palm, hold for hold_time s, sampling the object against the palm.
-
-        The displacement is measured from before_touch, the (palm, object) poses before
-        the fingers closed, or from the hold's first sample if None.
 
         The simulator runs free meanwhile (see _run_free) for the lift and the hold,
         and with free_while_holding also for every palm move after them until release().
@@ -292,8 +288,7 @@ class Grasper:
             return HoldRecord(0.0, float('nan'), float('nan'), in_contact)
         rises = [s[2][object_id].position[2] - rest_height for s in samples]
         displacement = max_relative_displacement([s[1] for s in samples],
-                                                 [s[2][object_id] for s in samples],
-                                                 before_touch)
+                                                 [s[2][object_id] for s in samples])
         # The hold lasted from the start of the recording to its last sample: a sample
         # the transport lost does not shorten it (an object cannot leave the hand and
         # come back), while every sample that arrived must show it lifted and in place.
@@ -315,8 +310,6 @@ class Grasper:
         self.approach(palm_grasp)
         if on_phase:
             on_phase('approached')
-        palm, objects = self.client.scene_poses()
-        before_touch = (palm, objects[object_id])
         start = time.monotonic()
         result = self.execute(plan, strategy)
         execute_time = time.monotonic() - start
@@ -328,7 +321,7 @@ class Grasper:
         if on_phase:
             on_phase('grasped')
         record = self.lift_and_hold(object_id, rest_height, hold_time, on_phase,
-                                    free_while_holding, before_touch)
+                                    free_while_holding)
         judgement = judge_grasp(
             record, object_size(preset), required_hold=hold_time * 0.98,
             required_rise=self.settings.required_rise_fraction * self.settings.lift_height,

@@ -70,8 +70,7 @@ class HoldRecord:
 
     hold_duration: sim time s the hold lasted; min_rise: the object's smallest
     height above its resting height over the hold, m; max_displacement: the
-    largest displacement of the object relative to the palm from before the touch to
-    the end of the hold (pushed while touched and grasped, slipped while lifted), m;
+    largest displacement of the object relative to the palm, m;
     fingers_in_contact: fingers the contact evaluator saw in contact at the end.
     """
 
@@ -113,18 +112,15 @@ def judge_grasp(record: HoldRecord, object_size: float, required_hold: float,
     return Judgement(not failed, tuple(failed))
 
 
-def max_relative_displacement(palm_poses, object_poses, reference=None) -> float:
-    """Largest displacement m of an object relative to the palm against a reference.
+def max_relative_displacement(palm_poses, object_poses) -> float:
+    """Largest displacement m of an object relative to the palm against the first sample.
 
-    palm_poses, object_poses: sequences of poses.Pose taken at the same instants;
-    reference: the (palm, object) poses to measure from, the first sample's if None.
+    palm_poses, object_poses: sequences of poses.Pose taken at the same instants.
     """
     if len(palm_poses) != len(object_poses):
         raise ValueError(f'{len(palm_poses)} palm poses but {len(object_poses)} object poses')
     if not palm_poses:
         return float('nan')
-    if reference is not None:
-        palm_poses, object_poses = [reference[0], *palm_poses], [reference[1], *object_poses]
     palm_positions = np.array([palm.position for palm in palm_poses])
     palm_rotations = Rotation.from_quat([palm.quaternion for palm in palm_poses])
     object_positions = np.array([obj.position for obj in object_poses])

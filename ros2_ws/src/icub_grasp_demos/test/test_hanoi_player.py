@@ -68,7 +68,7 @@ class FakeGraph:
         assert not self.lockstep or self.time >= self.free_until, 'hand_sim runs free'
         assert not self.paused, 'hand_sim is paused'
 
-    def set_scene(self, objects):
+    def set_scene(self, objects, seed=0):
         self.calls.append('set_scene')
         self.poses = {o.id: Pose.of([o.pose.position.x, o.pose.position.y, o.pose.position.z])
                       for o in objects}

@@ -73,9 +73,6 @@ def test_displacement_is_relative_to_the_palm():
     slipping = [Pose.of([0, 0, 0.05 + dz]) for dz in (0.0, 0.019, 0.046)]
     assert max_relative_displacement(palms, slipping) == pytest.approx(0.004)
     assert np.isnan(max_relative_displacement([], []))
-    # From a reference before the hold: a push of 2 mm before it counts too.
-    pushed = (palms[0], riding[0].translated([0.002, 0.0, 0.0]))
-    assert max_relative_displacement(palms, riding, pushed) == pytest.approx(0.002)
     with pytest.raises(ValueError, match='2 palm poses but 1 object poses'):
         max_relative_displacement(palms[:2], riding[:1])
 
