@@ -103,7 +103,11 @@ _PR_SET_PDEATHSIG = 1      # prctl(2)
 
 
 def _terminate_with_parent() -> None:
-    """In a new child: SIGTERM it when the process that started it dies (Linux)."""
+    """In a new child: SIGTERM it when the process that started it dies (Linux).
+
+    The kernel signals when the *thread* that started the child ends, so a Launcher is
+    used from a thread that outlives its processes (the main thread, everywhere here).
+    """
     try:
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
     except OSError:             # not Linux: the launcher's own stop is all there is
