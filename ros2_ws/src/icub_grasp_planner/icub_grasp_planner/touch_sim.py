@@ -151,6 +151,21 @@ class Interrupted(Exception):
     """A simulation stopped by its interrupt callback."""
 
 
+def _nearest_link(obj, table):
+    """The link (P, S) nearest the object or the table, and a picker of its entries.
+
+    obj, table: distances (P, S, L, K) m of every link's points; the picker takes an
+    array (P, S, L, K, ...) to its entries (P, S, K, ...) on that link.
+    """
+    link = np.argmin(np.minimum(obj, table).min(axis=-1), axis=-1)
+
+    def on_link(array):
+        index = link.reshape(link.shape + (1,) * (array.ndim - link.ndim))
+        return np.take_along_axis(array, index, axis=link.ndim)[:, :, 0]
+
+    return link, on_link
+
+
 class TouchSimulator:
     """Touch phase of the hand's fingers on one object at an estimated pose (palm frame)."""
 
@@ -431,14 +446,8 @@ class TouchSimulator:
         points, pad = self._posture(f, frame, alpha, beta, phi)
         projected = dot_rows(points, self.plane_normals.T) - sample_planes[:, None, None, :]
         obj, table = projected[..., :-1].max(axis=-1), projected[..., -1]
-        nearest = np.minimum(obj, table)                                     # (P,S,L,K)
-        link = np.argmin(nearest.min(axis=-1), axis=-1)                      # (P,S)
-
-        def on_link(array):
-            index = link.reshape(link.shape + (1,) * (array.ndim - link.ndim))
-            return np.take_along_axis(array, index, axis=link.ndim)[:, :, 0]
-
-        link_nearest, link_obj = on_link(nearest), on_link(obj)              # (P,S,K)
+        link, on_link = _nearest_link(obj, table)
+        link_nearest, link_obj = on_link(np.minimum(obj, table)), on_link(obj)   # (P,S,K)
         link_table, link_points = on_link(table), on_link(points)            # (P,S,K,3)
         closest = link_nearest.min(axis=-1)
         weight = (link_nearest <= closest[..., None] + CONTACT_TOLERANCE).astype(float)
@@ -463,14 +472,8 @@ class TouchSimulator:
         points, pad = self._posture(f, frame, alpha, beta, phi)
         obj, table, gradient = self._grid_distances(points, sample_planes, offsets,
                                                     with_gradient=True)
-        nearest = np.minimum(obj, table)                                     # (P,S,L,K)
-        link = np.argmin(nearest.min(axis=-1), axis=-1)                      # (P,S)
-
-        def on_link(array):
-            index = link.reshape(link.shape + (1,) * (array.ndim - link.ndim))
-            return np.take_along_axis(array, index, axis=link.ndim)[:, :, 0]
-
-        link_nearest, link_obj = on_link(nearest), on_link(obj)              # (P,S,K)
+        link, on_link = _nearest_link(obj, table)
+        link_nearest, link_obj = on_link(np.minimum(obj, table)), on_link(obj)   # (P,S,K)
         link_table, link_points = on_link(table), on_link(points)            # (P,S,K,3)
         link_gradient = on_link(gradient)
         closest = link_nearest.min(axis=-1)
