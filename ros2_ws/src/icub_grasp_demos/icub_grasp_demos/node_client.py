@@ -10,7 +10,6 @@ bounded in wall time and raises NodeError with the reason when it runs out.
 import argparse
 from collections import deque
 import itertools
-import pathlib
 import sys
 import threading
 import time
@@ -20,6 +19,7 @@ from icub_grasp_interfaces.action import ExecuteGrasp, PlanGrasp
 from icub_grasp_interfaces.msg import ContactState, ObjectPoses
 from icub_grasp_interfaces.srv import SaveSnapshot, SetScene
 from icub_node_runner.executor import CachedWaitSetExecutor
+from icub_node_runner.launcher import process_alive
 from icub_node_runner.readers import reader_node, TopicReader
 import numpy as np
 import rclpy
@@ -511,15 +511,6 @@ class NodeClient:
         return self._run_goal(self._execute, goal, wall_timeout, '/execute_grasp')
 
 
-def _process_alive(pid: int) -> bool:
-    """True while process pid runs (a zombie counts as dead)."""
-    try:
-        stat = pathlib.Path(f'/proc/{pid}/stat').read_text()
-    except OSError:
-        return False
-    return stat.rsplit(')', 1)[-1].split()[0] != 'Z'
-
-
 def run(program, name: str, argv=None) -> int:
     """Run program(client) -> exit status with rclpy set up and torn down.
 
@@ -567,7 +558,7 @@ def wait_for_nodes_main(argv=None) -> int:
         while ready.is_alive():
             if not client.node.context.ok():
                 return 130
-            dead = [pid for pid in args.pids if not _process_alive(pid)]
+            dead = [pid for pid in args.pids if not process_alive(pid)]
             if dead or time.monotonic() > deadline:
                 print(f'node processes {dead} died' if dead else
                       f'not ready after {args.timeout:.0f} s', end='; ')

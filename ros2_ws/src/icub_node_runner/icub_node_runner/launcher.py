@@ -114,6 +114,15 @@ def _terminate_with_parent() -> None:
         pass
 
 
+def process_alive(pid: int) -> bool:
+    """True while process pid runs (a zombie, not yet reaped, counts as ended)."""
+    try:
+        stat = pathlib.Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return False
+    return stat.rsplit(')', 1)[-1].split()[0] != 'Z'
+
+
 class NodeProcess:
     """One executable running as a process of its own session, its output in a log file."""
 

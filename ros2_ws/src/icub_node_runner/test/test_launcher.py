@@ -7,7 +7,7 @@ import sys
 import time
 
 from icub_node_runner import launcher
-from icub_node_runner.launcher import Launcher, NotReady
+from icub_node_runner.launcher import Launcher, NotReady, process_alive
 import pytest
 import yaml
 
@@ -160,15 +160,7 @@ def test_a_killed_launcher_leaves_no_process_behind(tmp_path):
     os.kill(parent.pid, signal.SIGKILL)        # no chance to stop anything itself
     parent.wait(timeout=10)
     deadline = time.monotonic() + 5.0
-    while time.monotonic() < deadline and _alive(child):
+    while time.monotonic() < deadline and process_alive(child):
         time.sleep(0.05)
-    assert not _alive(child), 'the node outlived its launcher'
+    assert not process_alive(child), 'the node outlived its launcher'
 
-
-def _alive(pid: int) -> bool:
-    """True while process pid runs (a zombie, awaiting its reaper, counts as ended)."""
-    try:
-        with open(f'/proc/{pid}/stat') as stat:
-            return stat.read().rsplit(')', 1)[-1].split()[0] != 'Z'
-    except OSError:
-        return False
