@@ -19,6 +19,8 @@ from scipy.spatial import cKDTree, ConvexHull, QhullError
 from scipy.spatial.transform import Rotation
 import trimesh
 
+from icub_grasp_planner.object_geometry import closest_on_triangles
+
 _COPLANAR_TOLERANCE = 1e-9    # m, merging hull facets into faces
 # A convex mesh of more triangles is its own hull: Qhull on a finely tessellated
 # cylinder's cocircular, coplanar vertices takes minutes, merging facets.
@@ -128,11 +130,11 @@ def surface_distance(model: ObjectModel, points, surface_points=(), surface_tria
     if len(surface_triangles):
         triangles.append(np.asarray(surface_triangles, dtype=float).reshape(-1, 3, 3))
     triangles = np.concatenate(triangles)
-    pairs = np.repeat(points, len(triangles), axis=0)
-    closest = trimesh.triangles.closest_point(np.tile(triangles, (len(points), 1, 1)), pairs)
+    closest = closest_on_triangles(points[:, None, :], triangles[None])      # (N, T, 3)
     # A degenerate triangle of a given mesh has no closest point (NaN): it is skipped.
-    distance = np.nan_to_num(np.linalg.norm(closest - pairs, axis=-1), nan=np.inf)
-    distance = distance.reshape(len(points), -1).min(axis=1)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        distance = np.linalg.norm(closest - points[:, None, :], axis=-1)
+    distance = np.nan_to_num(distance, nan=np.inf).min(axis=1)
     if len(surface_points):
         cloud = np.asarray(surface_points, dtype=float).reshape(-1, 3)
         distance = np.minimum(distance, cKDTree(cloud).query(points)[0])
